@@ -20,6 +20,17 @@ The limits, with defaults inside the scripted population's ranges (:mod:`agents.
   ``round(delay_s / dt)`` steps ago (the first observation until then);
 * ``max_force_rate_n_per_s`` (200 N/s): the force changes by at most ``rate * dt`` per
   step (4 N per 20 ms step), so 0 → 30 N takes 0.15 s, not one step;
+* ``arm_damping_ns_per_m`` (30 N·s/m): the arm's intrinsic viscosity, −b ẋ on the
+  *current* wrist velocity, added to the delayed, rate-limited command. Muscle
+  viscoelasticity acts without a reaction delay, which is why a person holds a mass
+  steady although every voluntary correction comes 150 ms late; human arm endpoint
+  viscosity is a few to some tens of N·s/m (Tsuji, Morasso, Goto & Ito, Biol. Cybern.
+  1995; Perreault, Kirsch & Crago, Exp. Brain Res. 2004). Damping on the velocity seen
+  150 ms late destabilises the reach; damping on the present velocity steadies it:
+  ``scripts/teacher_gains.py`` runs the route teacher (:mod:`agents.route`) unguided at
+  four gain settings, and with the damping three of them place every object, without
+  it one. The scripted population's impedance acts on the current state for the same
+  reason (:mod:`agents.human`);
 * the effort cost is the env's own reward term (``effort_weight``), not repeated here.
 """
 
@@ -34,10 +45,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pvf_gym.control import ASSISTANCE_MODES
+from pvf_gym.conventions import OBS_VELOCITY
 
 DEFAULT_FORCE_LIMIT_N = 30.0
 DEFAULT_DELAY_S = 0.15
 DEFAULT_FORCE_RATE_N_PER_S = 200.0
+DEFAULT_ARM_DAMPING_NS_PER_M = 30.0
 
 
 @dataclass(frozen=True)
@@ -47,12 +60,18 @@ class Limits:
     force_limit_n: float = DEFAULT_FORCE_LIMIT_N
     delay_s: float = DEFAULT_DELAY_S
     max_force_rate_n_per_s: float = DEFAULT_FORCE_RATE_N_PER_S
+    arm_damping_ns_per_m: float = DEFAULT_ARM_DAMPING_NS_PER_M
 
     def __post_init__(self) -> None:
         if not self.force_limit_n > 0 or not self.max_force_rate_n_per_s > 0:
-            raise ValueError("force_limit_n and max_force_rate_n_per_s must be > 0")
+            raise ValueError(
+                f"force_limit_n={self.force_limit_n!r} and max_force_rate_n_per_s="
+                f"{self.max_force_rate_n_per_s!r} must be > 0"
+            )
         if not self.delay_s >= 0:
             raise ValueError(f"delay_s={self.delay_s!r} must be >= 0")
+        if not self.arm_damping_ns_per_m >= 0 or not np.isfinite(self.arm_damping_ns_per_m):
+            raise ValueError(f"arm_damping_ns_per_m={self.arm_damping_ns_per_m!r} must be >= 0")
 
     def delay_steps(self, dt: float) -> int:
         """The delay in env steps of ``dt`` seconds (rounded half away from zero)."""
@@ -66,9 +85,12 @@ class Limits:
 class LimitState:
     """One episode's delay FIFO and last force; the same arithmetic in training and acting.
 
-    Actions are in the env's units (force / ``max_force``): the rate limit bounds the
-    Euclidean norm of the change per step by ``rate * dt / max_force`` and the norm of
-    the result by ``force_limit / max_force`` (and each component by 1, the env's box).
+    Actions are in the env's units (force / ``max_force``). The policy's command is the
+    voluntary force: its change per step is bounded in Euclidean norm by
+    ``rate * dt / max_force`` and its norm by ``force_limit / max_force``. The arm's
+    damping −b ẋ uses the newest (undelayed) observation's wrist velocity; the applied
+    force, command plus damping, is again bounded by the force limit (and each component
+    by 1, the env's box).
     """
 
     def __init__(self, limits: Limits, dt: float, max_force: float) -> None:
@@ -76,6 +98,7 @@ class LimitState:
         self.delay = limits.delay_steps(dt)
         self.max_step = limits.max_force_rate_n_per_s * dt / max_force
         self.max_norm = limits.force_limit_n / max_force
+        self.damping = limits.arm_damping_ns_per_m / max_force
         self._obs: deque[NDArray[np.float32]] = deque(maxlen=self.delay + 1)
         self.last = np.zeros(3, dtype=np.float64)
 
@@ -93,18 +116,28 @@ class LimitState:
         return self._obs[0].copy()
 
     def limit(self, action: NDArray[Any]) -> NDArray[np.float32]:
-        """The force the person can apply when the policy asks for ``action``."""
+        """The force the person applies when the policy asks for ``action``.
+
+        Call after :meth:`reset` or :meth:`observe` of this step's observation, whose
+        wrist velocity the arm's damping acts on.
+        """
         wanted = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
         step = wanted - self.last
         size = float(np.linalg.norm(step))
         if size > self.max_step:
             step *= self.max_step / size
-        new = self.last + step
-        norm = float(np.linalg.norm(new))
-        if norm > self.max_norm:
-            new *= self.max_norm / norm
-        self.last = np.clip(new, -1.0, 1.0)
-        return self.last.astype(np.float32)
+        self.last = _bounded(self.last + step, self.max_norm)
+        velocity = self._obs[-1][OBS_VELOCITY].astype(np.float64)
+        applied = _bounded(self.last - self.damping * velocity, self.max_norm)
+        return applied.astype(np.float32)
+
+
+def _bounded(force: NDArray[np.float64], max_norm: float) -> NDArray[np.float64]:
+    """``force`` scaled down to norm ``max_norm`` if longer, then clipped to the env's box."""
+    norm = float(np.linalg.norm(force))
+    if norm > max_norm:
+        force = force * (max_norm / norm)
+    return np.clip(force, -1.0, 1.0)
 
 
 class HumanLimits(gym.Wrapper[Any, Any, Any, Any]):

@@ -156,6 +156,8 @@ def limited(policy: TrainedOperator, record: dict[str, Any]) -> LimitedOperator:
         force_limit_n=float(record["force_limit_n"]),
         delay_s=float(record["delay_s"]),
         max_force_rate_n_per_s=float(record["max_force_rate_n_per_s"]),
+        # A record written before the arm's damping was modelled was trained without it.
+        arm_damping_ns_per_m=float(record.get("arm_damping_ns_per_m", 0.0)),
     )
     return LimitedOperator(policy, limits, float(record["dt"]), float(record["max_force"]))
 

@@ -49,12 +49,15 @@ import numpy as np
 
 import pvf_gym
 from agents.limits import (
+    DEFAULT_ARM_DAMPING_NS_PER_M,
     DEFAULT_DELAY_S,
     DEFAULT_FORCE_LIMIT_N,
     DEFAULT_FORCE_RATE_N_PER_S,
     HumanLimits,
     Limits,
 )
+from agents.pretrain import PretrainConfig, actor_parameters, pretrain
+from agents.route import RouteTeacher
 from agents.trained import (
     FORMAT_VERSION,
     META_FILE,
@@ -133,6 +136,15 @@ class TrainConfig:
     """Relative frequency of each of ``modes``; [] = uniform."""
     curve_episodes: int = 4
     """Episodes per task and mode at each learning-curve point (``eval_freq``)."""
+    arm_damping_ns_per_m: float = DEFAULT_ARM_DAMPING_NS_PER_M
+    pretrain_episodes: int = 0
+    """Behaviour cloning of the route teacher first (:mod:`agents.pretrain`); 0 = none."""
+    dagger_rounds: int = 2
+    pretrain_noise: float = 0.1
+    explore_std: float = 0.1
+    """The exploration noise the fine-tuning starts from, after pretraining (action units)."""
+    critic_warmup_steps: int = 0
+    """Timesteps at the start during which only the critic learns (the actor is frozen)."""
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -146,6 +158,12 @@ class TrainConfig:
             raise ValueError(f"unknown modes {bad}; valid: {ASSISTANCE_MODES}")
         if self.modes:
             self.limits()  # validates the limits
+        if self.pretrain_episodes and not self.modes:
+            raise ValueError("pretraining needs --modes (the teacher acts under the limits)")
+        if self.pretrain_episodes:
+            self.pretrain_config()  # validates it
+        if self.critic_warmup_steps < 0:
+            raise ValueError(f"critic_warmup_steps={self.critic_warmup_steps} must be >= 0")
         if self.mode_weights and len(self.mode_weights) != len(self.modes):
             raise ValueError(f"mode_weights {self.mode_weights} must have one weight per mode")
         for name in ("timesteps", "n_envs", "max_episode_steps", "checkpoint_freq", "eval_freq"):
@@ -159,13 +177,23 @@ class TrainConfig:
         """The person's limits of a ``--modes`` run, or None for a legacy one-mode run."""
         if not self.modes:
             return None
-        return Limits(self.force_limit_n, self.delay_s, self.force_rate_n_per_s)
+        return Limits(
+            self.force_limit_n, self.delay_s, self.force_rate_n_per_s, self.arm_damping_ns_per_m
+        )
+
+    def pretrain_config(self) -> PretrainConfig:
+        """The imitation this run starts with (valid only with ``pretrain_episodes`` > 0)."""
+        return PretrainConfig(
+            self.pretrain_episodes, self.dagger_rounds, self.pretrain_noise,
+            explore_std=self.explore_std,
+        )  # fmt: skip
 
     def command(self) -> str:
         """The ``pvf train`` command line that reproduces this run, every option explicit."""
         mode_args = (
             ["--modes", ",".join(self.modes), "--force-limit", f"{self.force_limit_n:g}",
              "--delay", f"{self.delay_s:g}", "--force-rate", f"{self.force_rate_n_per_s:g}",
+             "--arm-damping", f"{self.arm_damping_ns_per_m:g}",
              "--curve-episodes", str(self.curve_episodes)]
             + (["--mode-weights", ",".join(f"{w:g}" for w in self.mode_weights)]
                if self.mode_weights else [])
@@ -184,6 +212,15 @@ class TrainConfig:
             "--final-eval-episodes", str(self.final_eval_episodes),
             "--final-eval-modes", ",".join(self.final_eval_modes),
         ]  # fmt: skip
+        if self.pretrain_episodes:
+            args += [
+                "--pretrain-episodes", str(self.pretrain_episodes),
+                "--dagger-rounds", str(self.dagger_rounds),
+                "--pretrain-noise", f"{self.pretrain_noise:g}",
+                "--explore-std", f"{self.explore_std:g}",
+            ]  # fmt: skip
+        if self.critic_warmup_steps:
+            args += ["--critic-warmup-steps", str(self.critic_warmup_steps)]
         for key, value in sorted(self.env_kwargs.items()):
             args += ["--env-kwarg", f"{key}={value!r}"]
         for key, value in sorted(self.hparams.items()):
@@ -363,6 +400,7 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
     start = time.time()
 
     ckpt_path: Path | None = None
+    pretraining: dict[str, Any] | None = record.get("pretraining")
     if resume_dir is not None:
         # Every file the resume needs is checked before any env worker starts.
         ckpt_path, ckpt_steps = latest_checkpoint(out)
@@ -407,6 +445,8 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
             policy_kwargs={"net_arch": list(config.net_arch)},
             **config.hparams,
         )
+        if config.pretrain_episodes:
+            pretraining = _pretrain(model, config, venv)
     segment: dict[str, Any] = {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S"),
         "started_unix": round(start, 1),
@@ -419,6 +459,7 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
         "command": config.command(),
         "segments": segments + [segment],
         "versions": versions(),
+        "pretraining": pretraining,
     }
     write_json_atomic(out / RUN_FILE, run_record)
 
@@ -432,6 +473,10 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
             save_vecnormalize=config.normalize,
         ),
     ]
+    if config.critic_warmup_steps:
+        callbacks.append(
+            CriticWarmup.make(actor_parameters(model, config.algo), config.critic_warmup_steps)
+        )
     if config.modes:
         callbacks.append(ModeCurve.make(config, out, max(config.eval_freq // per_env, 1)))
     else:
@@ -487,6 +532,7 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
         "final_eval_wall_time_s": round(time.time() - start - train_wall, 1),
         "evaluation": evaluation,
         "limits": limits_record,
+        "pretraining": pretraining,
         "modes": list(config.modes),
         "learning_curve": _read_curve(out),
         "argv": sys.argv,
@@ -507,6 +553,69 @@ def limits_meta(config: TrainConfig) -> dict[str, Any] | None:
     record["delay_steps"] = limits.delay_steps(record["dt"])
     env.close()
     return record
+
+
+def _pretrain(model: Any, config: TrainConfig, venv: Any) -> dict[str, Any]:
+    """Imitate the route teacher (:mod:`agents.pretrain`) before the RL algorithm starts.
+
+    The fitted observation statistics become the ``VecNormalize`` statistics, so the
+    policy sees the observations it was fitted on; SAC's replay buffer starts with the
+    teacher-driven transitions (raw observations and rewards, as SB3 stores them).
+    """
+    limits = config.limits()
+    assert limits is not None
+    env = make_env(config.assistance, config.env_kwargs, config.max_episode_steps,
+                   config.modes, limits, config.mode_weights)  # fmt: skip
+    teacher = RouteTeacher.from_env(env, delay_s=limits.delay_s, force_limit=limits.force_limit_n)
+
+    def label(obs: Any) -> Any:
+        return teacher(obs, {})
+
+    driven, mean, var, record = pretrain(
+        model, config.algo, env, label, config.pretrain_config(), config.seed + 7_000_000,
+        normalize_obs=config.normalize,
+    )  # fmt: skip
+    env.close()
+    if config.normalize:
+        venv.obs_rms.mean, venv.obs_rms.var = mean.copy(), var.copy()
+        venv.obs_rms.count = float(len(driven.obs))
+    if config.algo == "sac":
+        n = venv.num_envs
+        for i in range(0, len(driven.obs) - n + 1, n):
+            sl = slice(i, i + n)
+            model.replay_buffer.add(
+                driven.obs[sl], driven.next_obs[sl], driven.actions[sl], driven.rewards[sl],
+                driven.dones[sl], [{} for _ in range(n)],
+            )  # fmt: skip
+        record["replay_buffer_prefill"] = int(model.replay_buffer.size() * n)
+    return record
+
+
+class CriticWarmup:
+    """Freeze the actor for the first ``steps`` timesteps, so the critic learns the
+    pretrained policy's values before its gradients steer that policy."""
+
+    @staticmethod
+    def make(params: list[Any], steps: int) -> Any:
+        """The callback; checks the timestep count before every gradient phase."""
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Warmup(BaseCallback):
+            def _set(self) -> None:
+                trainable = self.num_timesteps > steps
+                for p in params:
+                    p.requires_grad_(trainable)
+
+            def _on_training_start(self) -> None:
+                self._set()
+
+            def _on_rollout_end(self) -> None:
+                self._set()
+
+            def _on_step(self) -> bool:
+                return True
+
+        return _Warmup()
 
 
 CURVE_FILE = "eval/modes.json"

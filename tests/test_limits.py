@@ -61,7 +61,8 @@ def test_force_norm_is_bounded() -> None:
 
 
 def test_the_env_receives_the_limited_force() -> None:
-    env = _env(limits=Limits(force_limit_n=30.0, max_force_rate_n_per_s=200.0), modes=["none"])
+    limits = Limits(force_limit_n=30.0, max_force_rate_n_per_s=200.0, arm_damping_ns_per_m=0.0)
+    env = _env(limits=limits, modes=["none"])
     env.reset(seed=0)
     norms = []
     for _ in range(15):
@@ -70,6 +71,30 @@ def test_the_env_receives_the_limited_force() -> None:
     assert norms[0] == pytest.approx(4.0, abs=1e-3)
     assert max(norms) <= 30.0 + 1e-3 and norms[-1] == pytest.approx(30.0, abs=1e-3)
     env.close()
+
+
+def test_arm_damping_acts_on_the_current_velocity_not_the_delayed_one() -> None:
+    """Applied = rate-limited command − b ẋ(now)/max_force, bounded by the force limit."""
+    limits = Limits(force_limit_n=30.0, delay_s=0.1, max_force_rate_n_per_s=1e6,
+                    arm_damping_ns_per_m=25.0)  # fmt: skip
+    state = LimitState(limits, DT, MAX_FORCE)
+    still = np.zeros(15, dtype=np.float32)
+    state.reset(still)
+    moving = still.copy()
+    moving[3:6] = [0.2, -0.1, 0.0]  # the wrist now moves at 0.2 m/s in x, -0.1 in y
+    seen = state.observe(moving)
+    np.testing.assert_array_equal(seen, still)  # the policy still sees the old state...
+    command = np.array([0.25, 0.0, 0.0])  # 10 N in x
+    applied = state.limit(command) * MAX_FORCE
+    # ...but the arm damps the present motion: 10 - 25*0.2 = 5 N in x, +2.5 N in y.
+    np.testing.assert_allclose(applied, [5.0, 2.5, 0.0], atol=1e-5)
+    np.testing.assert_allclose(state.last * MAX_FORCE, [10.0, 0.0, 0.0])  # the command
+    fast = still.copy()
+    fast[3] = -2.0  # 50 N of damping would exceed the 30 N limit
+    state.observe(fast)
+    assert np.linalg.norm(state.limit(command) * MAX_FORCE) == pytest.approx(30.0, abs=1e-4)
+    with pytest.raises(ValueError, match="arm_damping_ns_per_m"):
+        Limits(arm_damping_ns_per_m=-1.0)
 
 
 def test_modes_are_drawn_and_set_on_the_controller() -> None:

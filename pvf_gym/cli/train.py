@@ -4,6 +4,8 @@
     pvf train --resume runs/ppo_multi            # continue from the latest checkpoint
     pvf train --algo ppo --modes none,single,multi --force-limit 30 --delay 0.15 \
         --force-rate 200 --out runs/ppo           # one operator for every mode, a person's limits
+    pvf train --algo ppo --modes none,single,multi --pretrain-episodes 60 \
+        --critic-warmup-steps 20000 --out runs/ppo  # first imitate the route teacher
 
 The options beyond the issue's five (envs, normalisation, episode length, network,
 hyperparameters, env reward kwargs) have defaults; every value used, defaulted or not,
@@ -17,7 +19,12 @@ import ast
 from pathlib import Path
 from typing import Any
 
-from agents.limits import DEFAULT_DELAY_S, DEFAULT_FORCE_LIMIT_N, DEFAULT_FORCE_RATE_N_PER_S
+from agents.limits import (
+    DEFAULT_ARM_DAMPING_NS_PER_M,
+    DEFAULT_DELAY_S,
+    DEFAULT_FORCE_LIMIT_N,
+    DEFAULT_FORCE_RATE_N_PER_S,
+)
 from pvf_gym.control import ASSISTANCE_MODES
 
 
@@ -112,6 +119,29 @@ def add_parser(sub: Any) -> None:
         help="with --modes: relative frequency of each mode, e.g. 2,1,1 (default uniform)",
     )  # fmt: skip
     p.add_argument(
+        "--arm-damping", type=float, default=DEFAULT_ARM_DAMPING_NS_PER_M, metavar="NS_PER_M",
+        help="with --modes: the arm's intrinsic damping on the current wrist velocity, N·s/m "
+        f"(default {DEFAULT_ARM_DAMPING_NS_PER_M:g})",
+    )  # fmt: skip
+    p.add_argument(
+        "--pretrain-episodes", type=int, default=0, metavar="N",
+        help="with --modes: first imitate the route teacher (agents.route) on N teacher-driven "
+        "episodes and N per DAgger round (default 0: no imitation)",
+    )  # fmt: skip
+    p.add_argument("--dagger-rounds", type=int, default=2, help="with --pretrain-episodes")
+    p.add_argument(
+        "--pretrain-noise", type=float, default=0.1,
+        help="with --pretrain-episodes: s.d. of the noise on the teacher's commands",
+    )  # fmt: skip
+    p.add_argument(
+        "--explore-std", type=float, default=0.1,
+        help="with --pretrain-episodes: the policy's exploration s.d. when RL starts",
+    )  # fmt: skip
+    p.add_argument(
+        "--critic-warmup-steps", type=int, default=0, metavar="N",
+        help="freeze the actor for the first N timesteps so the critic learns first",
+    )  # fmt: skip
+    p.add_argument(
         "--curve-episodes", type=int, default=4,
         help="with --modes: episodes per task and mode at each learning-curve point",
     )  # fmt: skip
@@ -158,6 +188,12 @@ def run(args: argparse.Namespace) -> int:
             force_rate_n_per_s=args.force_rate,
             curve_episodes=args.curve_episodes,
             mode_weights=args.mode_weights,
+            arm_damping_ns_per_m=args.arm_damping,
+            pretrain_episodes=args.pretrain_episodes,
+            dagger_rounds=args.dagger_rounds,
+            pretrain_noise=args.pretrain_noise,
+            explore_std=args.explore_std,
+            critic_warmup_steps=args.critic_warmup_steps,
         )
         out = train(config)
     meta = json.loads((out / "model.json").read_text())
