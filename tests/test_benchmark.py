@@ -21,7 +21,7 @@ from pvf_gym.benchmark.results import EpisodeFile
 from pvf_gym.benchmark.stats import holm, paired_test, rank_biserial
 from pvf_gym.cli import main
 
-TINY = ["benchmark", "--users", "1", "--episodes", "1", "--modes", "none,multi", "--workers", "1",
+TINY = ["benchmark", "--operators", "population", "--users", "1", "--episodes", "1", "--modes", "none,multi", "--workers", "1",
         "--no-progress"]  # fmt: skip
 
 
@@ -69,7 +69,7 @@ def test_resume_after_kill_9_completes_without_duplicates(tmp_path: Path) -> Non
     out = tmp_path / "run"
     csv_path = out / "episodes.csv"
     cmd = [sys.executable, "-c", "import sys; from pvf_gym.cli import main; sys.exit(main(sys.argv[1:]))",
-           "benchmark", "--users", "1", "--episodes", "8", "--workers", "1", "--no-progress", "--out", str(out)]  # fmt: skip
+           "benchmark", "--operators", "population", "--users", "1", "--episodes", "8", "--workers", "1", "--no-progress", "--out", str(out)]  # fmt: skip
     proc = subprocess.Popen(cmd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     deadline = time.time() + 120
     while time.time() < deadline:
@@ -82,7 +82,7 @@ def test_resume_after_kill_9_completes_without_duplicates(tmp_path: Path) -> Non
     complete_before = before[: before.rfind(b"\n") + 1].decode().splitlines()[1:]
     assert 5 <= len(complete_before) < 48, "the kill should land part-way"
 
-    assert main(["benchmark", "--users", "1", "--episodes", "8", "--workers", "1", "--no-progress",
+    assert main(["benchmark", "--operators", "population", "--users", "1", "--episodes", "8", "--workers", "1", "--no-progress",
                  "--out", str(out)]) == 0  # fmt: skip
     after = csv_path.read_text().splitlines()[1:]
     keys = [tuple(line.split(",")[:4]) for line in after]
@@ -194,7 +194,18 @@ def test_a_library_of_three_guides_with_its_own_names_is_benchmarked(tmp_path: P
     path = tmp_path / "three.json"
     path.write_text(json.dumps(doc))
     out = tmp_path / "run"
-    flags = ["--episodes", "1", "--users", "1", "--modes", "none,multi", "--workers", "1"]
+    flags = [
+        "--operators",
+        "population",
+        "--episodes",
+        "1",
+        "--users",
+        "1",
+        "--modes",
+        "none,multi",
+        "--workers",
+        "1",
+    ]
     assert (
         main(
             [

@@ -26,7 +26,7 @@ from pvf_gym.cli.benchmark import parse_env_kwargs, parse_value
 from pvf_gym.envs.cupboard import CupboardEnv
 
 # One user, one episode, one shelf: two episodes, about a second once the env is warm.
-TINY = ["benchmark", "--users", "1", "--episodes", "1", "--tasks", "upper", "--modes", "none,multi",
+TINY = ["benchmark", "--operators", "population", "--users", "1", "--episodes", "1", "--tasks", "upper", "--modes", "none,multi",
         "--workers", "1", "--no-progress"]  # fmt: skip
 PUSH = np.array([0.0, 0.0, 0.25], dtype=np.float32)
 

@@ -219,3 +219,16 @@ def test_recognition_is_timed_from_the_motion_and_never_zero_at_reset() -> None:
     assert recognition_time(p, dt, onset=1) == pytest.approx(5 * dt)
     assert recognition_time(p, dt, onset=None) is None
     assert recognition_time(np.array([0.95, 0.5]), dt, onset=1) is None
+
+
+def test_by_auto_splits_only_when_operators_form_several_groups() -> None:
+    from pvf_gym.cli.benchmark import DEFAULT_OPERATORS, operator_specs, resolve_by
+
+    population = operator_specs("population", users=3, seed=0)
+    assert resolve_by("auto", population) == "pooled"  # three users, one group
+    mixed = operator_specs(f"population,strong={HERE}:push", users=2, seed=0)
+    assert resolve_by("auto", mixed) == "operator"
+    assert (
+        resolve_by("pooled", mixed) == "pooled" and resolve_by("operator", population) == "operator"
+    )
+    assert DEFAULT_OPERATORS.split(",") == ["population", "ppo", "sac"]

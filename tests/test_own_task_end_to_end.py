@@ -48,7 +48,7 @@ def test_learned_named_guides_run_every_mode_and_task(library: Path) -> None:
 
 def test_the_benchmark_runs_on_them(library: Path, tmp_path: Path) -> None:
     out = tmp_path / "bench"
-    argv = ["benchmark", "--episodes", "1", "--users", "1", "--modes", "none,multi",
+    argv = ["benchmark", "--operators", "population", "--episodes", "1", "--users", "1", "--modes", "none,multi",
             "--workers", "1", "--no-progress", "--env-kwarg", f"guides={library}", "--out", str(out)]  # fmt: skip
     assert main(argv) == 0
     assert json.loads((out / "design.json").read_text())["tasks"] == ["a", "b", "c"]

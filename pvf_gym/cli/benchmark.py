@@ -24,13 +24,23 @@ from pvf_gym.benchmark.design import (
 from pvf_gym.control import ASSISTANCE_MODES
 
 
+DEFAULT_OPERATORS = "population,ppo,sac"
+"""The calibrated scripted population and the two operators trained across modes."""
+
+
+def _count(n: int, noun: str) -> str:
+    """``1 operator``, ``2 operators``: a count with its noun in the right number."""
+    return f"{n} {noun}{'' if n == 1 else 's'}"
+
+
 def add_parser(sub: Any) -> None:
     """Register the ``benchmark`` subcommand."""
     p = sub.add_parser("benchmark", help="three-mode comparison: table, figure, statistics")
     p.add_argument(
         "--operators",
-        default="population",
-        help="comma-separated: 'population' (the scripted users), shipped trained operators by "
+        default=DEFAULT_OPERATORS,
+        help=f"(default {DEFAULT_OPERATORS!r}) "
+        "comma-separated: 'population' (the scripted users), shipped trained operators by "
         "name, or [NAME=]MODULE:FACTORY[?KEY=VALUE&KEY=VALUE...]: a factory imported with the "
         "current folder on sys.path (like python -m), called with the KEY=VALUE kwargs (parsed "
         "as in --env-kwarg), shown as NAME (default: FACTORY); e.g. "
@@ -39,11 +49,12 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument(
         "--by",
-        choices=("pooled", "operator"),
-        default="pooled",
-        help="'pooled' (default): one table over all operators; 'operator': table, figure "
-        "facets and statistics per operator group (the scripted population is one group, "
-        "every other operator its own)",
+        choices=("auto", "pooled", "operator"),
+        default="auto",
+        help="'operator': table, figure facets and statistics per operator group (the "
+        "scripted population is one group, every other operator its own); 'pooled': one "
+        "table over all operators; 'auto' (default): per operator group when the operators "
+        "form more than one group, else pooled",
     )
     p.add_argument(
         "--users", type=int, default=4, help="population size (with --operators population)"
@@ -154,6 +165,13 @@ def operator_groups(specs: Sequence[OperatorSpec]) -> dict[str, str]:
     other operator (a trained policy, your own factory) is a kind of its own.
     """
     return {s.name: "population" if s.factory == POPULATION_FACTORY else s.name for s in specs}
+
+
+def resolve_by(by: str, specs: Sequence[OperatorSpec]) -> str:
+    """``--by auto``: per operator group when there is more than one group, else pooled."""
+    if by != "auto":
+        return by
+    return "operator" if len(set(operator_groups(specs).values())) > 1 else "pooled"
 
 
 class EnvKwargError(ValueError):
@@ -285,6 +303,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         _usage_error(f"{exc} (the tasks are the guides' names)")
 
+    args.by = resolve_by(args.by, specs)
     out = args.out or Path("runs") / f"benchmark-{dt.datetime.now():%Y%m%d-%H%M%S}"
     try:
         previous = previous_design(out / "design.json")
@@ -332,7 +351,10 @@ def run(args: argparse.Namespace) -> int:
             f"stopped: {out / 'episodes.csv'} keeps the finished episodes; rerun the same command to resume"
         )
         return 130
-    title = f"pvf benchmark: {len(specs)} operators × {len(tasks)} tasks × {len(modes)} modes × {args.episodes} episodes"
+    title = (
+        f"pvf benchmark: {_count(len(specs), 'operator')} × {_count(len(tasks), 'task')} × "
+        f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
+    )
     groups = operator_groups(specs) if args.by == "operator" else None
     table = write_outputs(out, args.seed, title, groups=groups)
     print(table)
