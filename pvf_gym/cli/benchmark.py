@@ -23,7 +23,6 @@ from pvf_gym.benchmark.design import (
 )
 from pvf_gym.control import ASSISTANCE_MODES
 
-
 DEFAULT_OPERATORS = "population,ppo,sac"
 """The calibrated scripted population and the two operators trained across modes."""
 
