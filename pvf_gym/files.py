@@ -3,6 +3,10 @@
 A temp file is written in the destination's folder, flushed to disk, then renamed over
 the destination (``os.replace`` is atomic on one file system). A crash or an exception
 midway leaves the old file, or none, and no temp file behind.
+
+``tempfile.mkstemp`` creates its file mode 0600 whatever the umask, so the renamed file
+would be unreadable to the group and others; the temp file gets the mode ``open()`` would
+have given a new file (0666 less the umask, 0644 usually) before anything is written.
 """
 
 from __future__ import annotations
@@ -16,6 +20,24 @@ from pathlib import Path
 from typing import IO, Any
 
 
+def _umask() -> int:
+    """The process's umask, read without changing it where the system allows.
+
+    Linux reports it in ``/proc/self/status``; elsewhere it is read by setting and restoring
+    it, which leaves a moment in which a file created by another thread would get mode 0666.
+    """
+    try:
+        with open("/proc/self/status", encoding="ascii") as fh:
+            for line in fh:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except OSError:
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 @contextmanager
 def atomic_write(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[Any]]:
     """Open a temp file for writing (``"w"`` text, ``"wb"`` binary); rename it to ``path`` on success."""
@@ -23,6 +45,7 @@ def atomic_write(path: str | os.PathLike[str], mode: str = "w") -> Iterator[IO[A
     path.parent.mkdir(parents=True, exist_ok=True)
     fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
     try:
+        os.fchmod(fd, 0o666 & ~_umask())
         with os.fdopen(fd, mode, **({} if "b" in mode else {"encoding": "utf-8"})) as fh:
             yield fh
             fh.flush()
