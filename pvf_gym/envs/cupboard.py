@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import copy
 import math
 import os
 from pathlib import Path
@@ -11,6 +12,7 @@ import gymnasium as gym
 import mujoco
 import numpy as np
 from gymnasium import spaces
+from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle
 from numpy.typing import NDArray
 
@@ -21,6 +23,7 @@ from pvf_gym.envs import markers
 from pvf_gym.envs.observe import O_GOAL_DIST, O_SUCCESS, O_TO_GO, O_TRACKING, observe
 from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_compiled, simulate_python
 from pvf_gym.envs.reference import ReferencePath
+from pvf_gym.envs.snapshot import copy_state
 from pvf_gym.envs.tasks import Task, check_workspace, resolve_tasks
 from pvf_gym.guides import GuideSet, load_guides
 from pvf_gym.guides.compiled import compile_guides
@@ -152,6 +155,16 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     | `render_mode` | `None` | `None`, `"rgb_array"` (`mujoco.Renderer`; headless with `MUJOCO_GL=egl`) or `"human"` (`mujoco.viewer`) |
     | `width`, `height`, `camera` | 640, 480, `"overview"` | rendering |
     | `xml_file` | `None` | another MJCF scene meeting `pvf_gym.scene.SCENE_CONTRACT` (checked at load) |
+
+    ## Copies
+
+    `copy.deepcopy(env)` (also of the `gym.make` wrapper stack) carries the whole
+    simulation: MuJoCo's state, the controller's (phases, weights, tank), the episode's
+    counters and the random generator, so original and copy continue identically (for
+    planning and search). `pickle` does not: as Gymnasium's MuJoCo envs (`EzPickle`), it
+    rebuilds a fresh env from the kwargs, which needs `reset` before `step`. `step` before the
+    first `reset` raises `gymnasium.error.ResetNeeded`. `env.unwrapped.model` and
+    `env.unwrapped.data` are the `MjModel` and `MjData`, as in every Gymnasium MuJoCo env.
 
     ## Version History
 
@@ -315,6 +328,30 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._viewer: Any = None
         self._current_task = self.tasks[0]
         self._last_obs = np.zeros(OBS_SIZE, dtype=np.float32)
+        # The episode counters exist only from reset on; step refuses to run before it.
+        self._needs_reset = True
+
+    def __deepcopy__(self, memo: dict[int, Any]) -> CupboardEnv:
+        """A new env of the same kwargs that continues exactly as this one (see Copies).
+
+        The default deep copy would go through EzPickle (a fresh, un-reset env) or, without
+        it, copy the compiled loop's addresses of this env's ``mjData``.
+        """
+        clone = type(self)(**copy.deepcopy(self._ezpickle_kwargs, memo))
+        memo[id(self)] = clone
+        clone.spec = copy.deepcopy(self.spec, memo)
+        copy_state(self, clone, memo)
+        return clone
+
+    @property
+    def model(self) -> mujoco.MjModel:
+        """The MuJoCo model (``self.scene.model``), named as in Gymnasium's MuJoCo envs."""
+        return self.scene.model
+
+    @property
+    def data(self) -> mujoco.MjData:
+        """The MuJoCo simulation state (``self.scene.data``), as in Gymnasium's MuJoCo envs."""
+        return self.scene.data
 
     # ------------------------------------------------------------------ episode
     def reset(
@@ -363,6 +400,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self.controller.reset(self.scene.home_qpos, hold, self._nearest_phases(x0))
         self._force[:] = 0.0
         self._n_collisions = 0
+        self._needs_reset = False
         self._contact_state[0] = int(self.scene.in_collision())
         self._warnings = self.scene.warning_count()
         self._tick()
@@ -380,6 +418,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
         """Hold the operator's force for ``frame_skip`` physics steps, controller at each."""
+        if self._needs_reset:
+            raise ResetNeeded("CupboardEnv: call reset() before step()")
         act = np.asarray(action, dtype=np.float64)
         if act.shape != (3,):
             raise ValueError(f"action must have shape (3,), got {act.shape}")
