@@ -24,6 +24,9 @@
     joints for base, shoulder and elbow, size 1 for the wrists), as cited by mujoco_menagerie.
   * Joint ranges: +-360 deg on every joint (UR5e data sheet), the elbow +-180 deg as in
     mujoco_menagerie (the forearm cannot pass through the upper arm).
+  * Joint speed limits 180 deg/s on every joint (UR5e user manual, as in the joint limits of the
+    Universal Robots ROS driver's description): the numeric joint_speed_limits below, in rad/s,
+    which pvf_gym reads to check the initial joint velocities an env reset is given.
 
   Frames. q = 0 is the UR's upright pose (UR joint angles 0, -90, 0, -90, 0, 0 deg): the arm
   stands straight up, every link frame is parallel to the base frame, so every offset is along
@@ -135,6 +138,11 @@
       </body>
     </body>
   </worldbody>
+
+  <custom>
+    <!-- rad/s, in joint (actuator) order: 180 deg/s each; see the header. -->
+    <numeric name="joint_speed_limits" data="3.141593 3.141593 3.141593 3.141593 3.141593 3.141593"/>
+  </custom>
 
   <actuator>
     <motor name="tau_shoulder_pan" joint="shoulder_pan" gear="1" ctrllimited="true" ctrlrange="-150 150"/>

@@ -12,6 +12,10 @@
   * Joint position limits (+-170, +-120, +-170, +-120, +-170, +-120, +-175 deg) and torque limits
     (320, 320, 176, 176, 110, 40, 40 N m): the KUKA LBR iiwa technical data sheet, as encoded in
     the Drake URDF above (effort / lower / upper) and cited by the menagerie README.
+  * Joint speed limits (85, 85, 100, 75, 130, 135, 135 deg/s), the numeric joint_speed_limits
+    below in rad/s: the same Drake URDF (velocity), taken from the KUKA LBR iiwa brochure's axis
+    data as its iiwa_description README records. MJCF has no joint speed attribute; pvf_gym reads
+    this numeric to check the initial joint velocities an env reset is given.
 
   Frames. All link frames are parallel to the base frame when q = 0 (the arm stands straight up),
   so every body offset is along +z. The centres of mass and inertias of the sources, which use
@@ -130,6 +134,11 @@
       </body>
     </body>
   </worldbody>
+
+  <custom>
+    <!-- rad/s, in joint (actuator) order: 85, 85, 100, 75, 130, 135, 135 deg/s; see the header. -->
+    <numeric name="joint_speed_limits" data="1.483530 1.483530 1.745329 1.308997 2.268928 2.356194 2.356194"/>
+  </custom>
 
   <actuator>
     <motor name="tau1" joint="joint1" gear="1" ctrllimited="true" ctrlrange="-320 320"/>

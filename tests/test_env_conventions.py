@@ -70,3 +70,52 @@ def test_model_and_data_are_the_scenes() -> None:
     wrist = mujoco.mj_name2id(u.model, mujoco.mjtObj.mjOBJ_SITE, "wrist")
     _, _, _, _, info = env.step(np.zeros(3, dtype=np.float32))
     np.testing.assert_array_equal(u.data.site_xpos[wrist], info["ee_position"])
+
+
+def test_unreachable_wrist_position_says_ik_failed_and_what_is_reachable() -> None:
+    env = CupboardEnv()
+    env.reset(seed=0)
+    with pytest.raises(ValueError) as err:
+        env.reset(options={"wrist_position": [0.5, 0.0, 0.5]})
+    text = str(err.value)
+    assert "inverse kinematics" in text and "start orientation held" in text
+    # 0.5, 0, 0.5 is sqrt(0.25 + 0.3425²) = 0.61 m from the first joint (0, 0, 0.1575),
+    # inside the 1.15 m bound (0.36 + 0.42 + 0.40 + 0.126 - 0.1575 + ... of the chain).
+    assert "0.61 m from the arm's first joint" in text and "within the arm's reach" in text
+    assert "the goal of 'upper' [0.865, 0, 0.525]" in text and "0.64-0.94 m" in text
+    with pytest.raises(ResetNeeded):  # a failed reset leaves no episode to step
+        env.step(np.zeros(3, dtype=np.float32))
+    with pytest.raises(ValueError, match=r"2\.03 m from the arm's first joint, beyond"):
+        env.reset(options={"wrist_position": [2.0, 0.0, 0.5]})
+    # Points the message calls reachable are: the IK puts the wrist on the goal.
+    _, info = env.reset(options={"wrist_position": [0.865, 0.0, 0.525]})
+    np.testing.assert_allclose(info["ee_position"], [0.865, 0.0, 0.525], atol=1e-4)
+
+
+def test_qvel_beyond_the_joint_speed_limits_is_refused_naming_value_and_limit() -> None:
+    env = CupboardEnv()
+    with pytest.raises(ValueError) as err:
+        env.reset(options={"qvel": np.full(7, 100.0)})
+    text = str(err.value)
+    # joint1's limit is the iiwa 14's 85 deg/s = 1.4835 rad/s.
+    assert "100 rad/s at joint 'joint1'" in text and "speed limit of 1.48 rad/s" in text
+    qvel = np.zeros(7)
+    qvel[3] = -1.4  # joint4: 75 deg/s = 1.309 rad/s
+    with pytest.raises(ValueError, match=r"-1\.4 rad/s at joint 'joint4'.*1\.31 rad/s"):
+        env.reset(options={"qvel": qvel})
+    qvel[3] = -1.3
+    env.reset(options={"qvel": qvel})
+    np.testing.assert_array_equal(env.data.qvel, qvel)
+
+
+def test_shipped_scenes_carry_their_data_sheet_speed_limits() -> None:
+    import math
+
+    from pvf_gym.paths import asset_path
+    from pvf_gym.scene import CupboardScene
+    from pvf_gym.scene.limits import joint_speed_limits
+
+    iiwa = joint_speed_limits(CupboardScene())
+    np.testing.assert_allclose(np.degrees(iiwa), [85, 85, 100, 75, 130, 135, 135], atol=1e-4)
+    arm6 = joint_speed_limits(CupboardScene(asset_path("arm6_cupboard.xml")))
+    np.testing.assert_allclose(arm6, np.full(6, math.pi), atol=1e-6)

@@ -23,13 +23,15 @@ from pvf_gym.envs import markers
 from pvf_gym.envs.observe import O_GOAL_DIST, O_SUCCESS, O_TO_GO, O_TRACKING, observe
 from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_compiled, simulate_python
 from pvf_gym.envs.reference import ReferencePath
+from pvf_gym.envs.reset_options import check_qvel, reach_hint, unreachable_message
 from pvf_gym.envs.snapshot import copy_state
-from pvf_gym.envs.tasks import Task, check_workspace, resolve_tasks
+from pvf_gym.envs.tasks import Task, arm_reach, check_workspace, resolve_tasks
 from pvf_gym.guides import GuideSet, load_guides
 from pvf_gym.guides.compiled import compile_guides
 from pvf_gym.jit import bound_entry_point
 from pvf_gym.paths import asset_path
 from pvf_gym.scene import CupboardScene
+from pvf_gym.scene.limits import joint_speed_limits, speed_units
 from pvf_gym.scene.native import mujoco_functions
 
 FloatArray = NDArray[np.float64]
@@ -99,7 +101,10 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     on each joint and zero velocity. The orientation and posture held during the episode
     are those of the start. Each cart starts at the point of its rail nearest the wrist.
     With `task=None` the intended task is drawn at each reset. `reset(options=...)` takes
-    `task`, `wrist_position` (start there by IK, orientation held) and `qvel`.
+    `task`, `wrist_position` (start there by IK, orientation held; a point the IK cannot
+    reach with that orientation is refused with the reachable range) and `qvel` (nv,),
+    within the arm's joint speed limits (the scene file's numeric `joint_speed_limits`; the
+    iiwa 14's data sheet: 85-135 deg/s).
 
     ## Episode End
 
@@ -240,6 +245,13 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         source = guides if isinstance(guides, (str, os.PathLike)) else type(self.guides).__name__
         check_workspace(self.scene, self.guides.names, self._rails, str(source or "default"))
         self._tasks: dict[str, Task] = resolve_tasks(self.scene, self.guides.names, self._rails)
+        self._speed_limits = joint_speed_limits(self.scene)
+        self.scene.reset()
+        self._reach_hint = reach_hint(
+            *arm_reach(self.scene), self._rails,
+            [("the start", self.scene.wrist_position)]
+            + [(f"the goal of {t!r}", task.goal) for t, task in self._tasks.items()],
+        )  # fmt: skip
         if task is not None and task not in self._tasks:
             raise ValueError(f"unknown task {task!r}; valid tasks: {self.tasks} or None")
         self.task = task
@@ -365,6 +377,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         trials start from such states.
         """
         super().reset(seed=seed)
+        self._needs_reset = True  # until this reset has succeeded
         opts = options or {}
         unknown = set(opts) - {"task", "wrist_position", "qvel"}
         if unknown:
@@ -391,10 +404,15 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             target = _vector_option(opts, "wrist_position", 3)
             qpos, converged = self.scene.solve_ik(target, hold, q_init=qpos)
             if not converged:
-                raise ValueError(
-                    f"reset option wrist_position={target.tolist()} is out of the arm's reach"
-                )
-        qvel = _vector_option(opts, "qvel", self.scene.nv) if "qvel" in opts else None
+                self.scene.reset(qpos=qpos)
+                reached = self.scene.wrist_position
+                raise ValueError(unreachable_message(target, reached, self._reach_hint))
+        qvel = None
+        if "qvel" in opts:
+            qvel = check_qvel(
+                _vector_option(opts, "qvel", self.scene.nv), self._speed_limits,
+                self.scene.joint_names, speed_units(self.scene),
+            )  # fmt: skip
         self.scene.reset(qpos=qpos, qvel=qvel)
         x0 = self.scene.wrist_position
         self.controller.reset(self.scene.home_qpos, hold, self._nearest_phases(x0))
