@@ -1,24 +1,35 @@
-"""Run a benchmark design over worker processes, appending each episode as it finishes.
+"""Run benchmark designs over workers, appending each episode as it finishes.
 
-Workers build their own envs (one per mode) and operators (from
+Workers (:mod:`pvf_gym.benchmark.backends`, local processes or Ray actors) build their own
+envs (one per env-kwargs set and mode) and operators (from
 :class:`~pvf_gym.benchmark.design.OperatorSpec`), pin BLAS and torch to one thread, and
 return one row per episode. The main process is the only writer of ``episodes.csv``.
-Ctrl-C stops the pool and keeps every finished row; running the same command again
-resumes.
+Ctrl-C stops the workers and keeps every finished row; running the same command again
+resumes, on either backend.
 """
 
 from __future__ import annotations
 
-import multiprocessing
 import os
 from collections.abc import Callable, Sequence
-from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
 
 from pvf_gym import ENV_ID
+from pvf_gym.benchmark.backends import (
+    BACKENDS,
+    THREAD_VARS,
+    BackendError,
+    RayConnection,
+    RunStats,
+    connect_ray,
+    pin_threads,
+    run_local,
+    run_ray,
+)
 from pvf_gym.benchmark.design import (
     EpisodeSpec,
     OperatorSpec,
@@ -26,47 +37,11 @@ from pvf_gym.benchmark.design import (
     format_env_kwargs,
     resolve_factory,
 )
-from pvf_gym.benchmark.episode import run_episode
-from pvf_gym.benchmark.measures import episode_measures
 from pvf_gym.benchmark.operator import check_operator
 from pvf_gym.benchmark.results import EpisodeFile, EpisodeKey
 from pvf_gym.files import write_json_atomic
 
-THREAD_VARS = ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS")
-_WORKER: dict[str, Any] = {}
-
-
-def pin_threads() -> None:
-    """One BLAS and one torch thread in this process: on 2 cores, more threads only fight."""
-    for var in THREAD_VARS:
-        os.environ[var] = "1"
-    from threadpoolctl import threadpool_limits
-
-    threadpool_limits(1)
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(1)
-
-
-def _init_worker(operators: Sequence[OperatorSpec], env_kwargs: dict[str, Any]) -> None:
-    pin_threads()
-    _WORKER.clear()
-    _WORKER.update(specs={s.name: s for s in operators}, env_kwargs=env_kwargs, envs={}, ops={})
-
-
-def _run(spec: EpisodeSpec) -> tuple[EpisodeKey, dict[str, Any]]:
-    """Run one episode in this worker and return its ``episodes.csv`` row."""
-    envs, ops = _WORKER["envs"], _WORKER["ops"]
-    if spec.mode not in envs:
-        envs[spec.mode] = gym.make(ENV_ID, assistance=spec.mode, **_WORKER["env_kwargs"])
-    if spec.user not in ops:
-        ops[spec.user] = _WORKER["specs"][spec.user].build()
-    log = run_episode(envs[spec.mode], ops[spec.user], seed=spec.seed, task=spec.task)
-    row = {"user": spec.user, "task": spec.task, "mode": spec.mode, "episode": spec.episode,
-           "seed": spec.seed, **episode_measures(log, spec.mode)}  # fmt: skip
-    return spec.key, row
+__all__ = ["THREAD_VARS", "Job", "check_env", "pin_threads", "run_design", "run_jobs"]
 
 
 def check_operators(operators: Sequence[OperatorSpec]) -> None:
@@ -120,6 +95,15 @@ def write_json(path: Path, payload: Any) -> None:
     write_json_atomic(path, payload)
 
 
+@dataclass(frozen=True)
+class Job:
+    """One design to run into one folder with one set of env kwargs (a sweep has many)."""
+
+    out: Path
+    design: list[EpisodeSpec]
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+
+
 def run_design(
     out: Path,
     design: list[EpisodeSpec],
@@ -127,6 +111,8 @@ def run_design(
     workers: int,
     env_kwargs: dict[str, Any] | None = None,
     on_episode: Callable[[], None] | None = None,
+    backend: str = "local",
+    ray_address: str | None = None,
 ) -> bool:
     """Run the episodes of ``design`` not yet in ``out/episodes.csv``; True when all are done.
 
@@ -134,69 +120,96 @@ def run_design(
     benchmark sets itself are refused (:func:`~pvf_gym.benchmark.design.check_env_kwargs`).
     ``on_episode`` is called after each finished episode (for a progress bar). A
     KeyboardInterrupt cancels the pending episodes, keeps the finished rows and returns
-    False.
+    False. ``backend`` is ``local`` or ``ray`` (see :mod:`pvf_gym.benchmark.backends`).
     """
-    if workers < 1:
-        raise ValueError(f"workers={workers} must be >= 1")
-    check_operators(operators)
-    kwargs = check_env_kwargs(env_kwargs or {})
-    out.mkdir(parents=True, exist_ok=True)
-    results = EpisodeFile(out / "episodes.csv")
-    keys = [spec.key for spec in design]
-    known = set(keys)
-    stray = results.done() - known
-    if stray:
-        results.close()
-        raise ValueError(
-            f"{out / 'episodes.csv'} holds episodes of another design (e.g. {sorted(stray)[0]}); "
-            "rerun with the same flags or use another --out folder"
-        )
-    todo = [spec for spec in design if spec.key not in results.done()]
-    try:
-        if workers == 1:
-            _init_worker(operators, kwargs)
-            for spec in todo:
-                key, row = _run(spec)
-                results.append(key, row)
-                if on_episode:
-                    on_episode()
-        else:
-            _run_pool(todo, operators, workers, kwargs, results, on_episode)
-    except KeyboardInterrupt:
-        results.close()
-        return False
-    complete = results.done() >= known
-    if complete:
-        results.rewrite_in_order(keys)
-    results.close()
-    return complete
+    done, _ = run_jobs([Job(out, design, env_kwargs or {})], operators, workers, on_episode,
+                       backend, ray_address)  # fmt: skip
+    return done
 
 
-def _run_pool(
-    todo: list[EpisodeSpec],
+def run_jobs(
+    jobs: Sequence[Job],
     operators: Sequence[OperatorSpec],
-    workers: int,
-    env_kwargs: dict[str, Any],
-    results: EpisodeFile,
-    on_episode: Callable[[], None] | None,
-) -> None:
-    """Keep ``2 × workers`` episodes in flight; the main process writes every row."""
-    context = multiprocessing.get_context("spawn")
-    pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_init_worker,
-                               initargs=(list(operators), env_kwargs))  # fmt: skip
-    pending: set[Future[tuple[EpisodeKey, dict[str, Any]]]] = set()
-    queue = list(reversed(todo))
+    workers: int | None,
+    on_episode: Callable[[], None] | None = None,
+    backend: str = "local",
+    ray_address: str | None = None,
+) -> tuple[bool, RunStats]:
+    """Run every job's missing episodes on one set of workers; (all complete, the stats).
+
+    Each job keeps its own resumable ``episodes.csv``, checked against its design before
+    any worker starts; the workers serve all jobs, so a sweep pays the start-up once.
+    ``workers`` None means all local cores, or every CPU of the Ray cluster. When every
+    episode of a job is in, its file is rewritten in design order: the bytes then depend
+    only on the design and seed, not on the backend or the workers' timing.
+    """
+    if backend not in BACKENDS:
+        raise BackendError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
+    if workers is not None and workers < 1:
+        raise ValueError(f"workers={workers} must be >= 1")
+    if backend == "local" and ray_address:
+        raise BackendError(f"--ray-address {ray_address!r} needs --backend ray")
+    connection = connect_ray(ray_address, workers) if backend == "ray" else None
     try:
-        while queue or pending:
-            while queue and len(pending) < 2 * workers:
-                pending.add(pool.submit(_run, queue.pop()))
-            finished, pending = wait(pending, return_when=FIRST_COMPLETED)
-            for fut in finished:
-                key, row = fut.result()
-                results.append(key, row)
-                if on_episode:
-                    on_episode()
-    except BaseException:
-        pool.shutdown(wait=False, cancel_futures=True)
-        raise
-    pool.shutdown(wait=True)
+        return _run_jobs(jobs, operators, workers, on_episode, connection)
+    finally:
+        if connection is not None:
+            connection.close()
+
+
+def _run_jobs(
+    jobs: Sequence[Job],
+    operators: Sequence[OperatorSpec],
+    workers: int | None,
+    on_episode: Callable[[], None] | None,
+    connection: RayConnection | None,
+) -> tuple[bool, RunStats]:
+    check_operators(operators)
+    kwargs = [check_env_kwargs(job.env_kwargs) for job in jobs]
+    files: list[EpisodeFile] = []
+    todo: list[tuple[int, EpisodeSpec]] = []
+    try:
+        for j, job in enumerate(jobs):
+            job.out.mkdir(parents=True, exist_ok=True)
+            results = EpisodeFile(job.out / "episodes.csv")
+            files.append(results)
+            stray = results.done() - {spec.key for spec in job.design}
+            if stray:
+                raise ValueError(
+                    f"{job.out / 'episodes.csv'} holds episodes of another design "
+                    f"(e.g. {sorted(stray)[0]}); rerun with the same flags or use another "
+                    "--out folder"
+                )
+            todo += [(j, spec) for spec in job.design if spec.key not in results.done()]
+
+        def record(result: tuple[int, EpisodeKey, dict[str, Any]]) -> None:
+            j, key, row = result
+            files[j].append(key, row)
+            if on_episode:
+                on_episode()
+
+        if connection is None:
+            n = workers or os.cpu_count() or 1
+            stats = RunStats("local", n)
+            try:
+                stats = run_local(todo, operators, kwargs, n, record)
+            except KeyboardInterrupt:
+                return False, stats
+        else:
+            n = workers or connection.cpus()
+            stats = RunStats("ray", n)
+            try:
+                stats = run_ray(todo, operators, kwargs, n, record, connection)
+            except KeyboardInterrupt:
+                return False, stats
+        complete = True
+        for job, results in zip(jobs, files, strict=True):
+            keys = [spec.key for spec in job.design]
+            if results.done() >= set(keys):
+                results.rewrite_in_order(keys)
+            else:
+                complete = False
+        return complete, stats
+    finally:
+        for results in files:
+            results.close()

@@ -13,7 +13,9 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from pvf_gym.benchmark.backends import BackendError, import_ray
 from pvf_gym.benchmark.design import (
+    EpisodeSpec,
     OperatorSpec,
     check_choices,
     check_env_kwargs,
@@ -68,9 +70,10 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--workers",
         type=int,
-        default=os.cpu_count() or 1,
-        help="worker processes (default: all cores)",
+        default=None,
+        help="worker processes (default: all cores; with --backend ray, every CPU of the cluster)",
     )
+    add_backend_arguments(p)
     p.add_argument(
         "--out",
         type=Path,
@@ -87,6 +90,32 @@ def add_parser(sub: Any) -> None:
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.set_defaults(func=run)  # fmt: skip
+
+
+def add_backend_arguments(p: argparse.ArgumentParser) -> None:
+    """``--backend local|ray`` and ``--ray-address``, shared with ``pvf sweep``."""
+    p.add_argument(
+        "--backend",
+        choices=("local", "ray"),
+        default="local",
+        help="'local' (default): a process pool on this machine; 'ray': Ray actors on the "
+        'cluster of --ray-address, or on a local Ray instance (pip install -e ".[ray]")',
+    )
+    p.add_argument(
+        "--ray-address",
+        default=None,
+        metavar="auto|HOST:PORT",
+        help="with --backend ray: the cluster to join ('auto': the one `ray start` runs "
+        "here); default: start a local Ray instance",
+    )
+
+
+def check_backend(backend: str, ray_address: str | None) -> None:
+    """Before any work: Ray importable for ``--backend ray``, an address only with it."""
+    if ray_address and backend != "ray":
+        raise BackendError(f"--ray-address {ray_address!r} needs --backend ray")
+    if backend == "ray":
+        import_ray()
 
 
 POPULATION_FACTORY = "agents:population_member"
@@ -253,6 +282,26 @@ def previous_design(path: Path) -> dict[str, Any] | None:
     return design
 
 
+def design_record(
+    args: argparse.Namespace,
+    specs: Sequence[OperatorSpec],
+    tasks: Sequence[str],
+    modes: Sequence[str],
+    env_kwargs: dict[str, Any],
+    design: Sequence[EpisodeSpec],
+) -> dict[str, Any]:
+    """The ``design.json`` of a run (``pvf sweep`` writes one per grid point too)."""
+    return {
+        "command": " ".join(["pvf", *sys.argv[1:]]) if sys.argv[0].endswith("pvf") else None,
+        "operators": [{"name": s.name, "factory": s.factory, "kwargs": s.kwargs} for s in specs],
+        **({"by": args.by, "operator_groups": operator_groups(specs)} if args.by != "pooled" else {}),
+        "tasks": list(tasks), "modes": list(modes), "episodes": args.episodes, "seed": args.seed,
+        "env_kwargs": env_kwargs,
+        "episodes_planned": [{"user": s.user, "task": s.task, "mode": s.mode, "episode": s.episode,
+                              "seed": s.seed, "order": s.order} for s in design],
+    }  # fmt: skip
+
+
 def _usage_error(message: str) -> NoReturn:
     """Print one line to stderr and exit with status 2, argparse's status for bad flags."""
     print(f"pvf benchmark: {message}", file=sys.stderr)
@@ -267,7 +316,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.episodes < 1:
             raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-        if args.workers < 1:
+        if args.workers is not None and args.workers < 1:
             raise ValueError(f"--workers must be >= 1, got {args.workers}")
         modes = check_choices(
             tuple(m.strip() for m in args.modes.split(",") if m.strip()),
@@ -276,6 +325,7 @@ def run(args: argparse.Namespace) -> int:
         )
         specs = operator_specs(args.operators, args.users, args.seed)
         env_kwargs = parse_env_kwargs(args.env_kwarg)
+        check_backend(args.backend, args.ray_address)
     except ValueError as exc:
         _usage_error(str(exc))
     from pvf_gym.benchmark.runner import check_env
@@ -311,15 +361,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         _usage_error(str(exc))
     out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "design.json", {
-        "command": " ".join(["pvf", *sys.argv[1:]]) if sys.argv[0].endswith("pvf") else None,
-        "operators": [{"name": s.name, "factory": s.factory, "kwargs": s.kwargs} for s in specs],
-        **({"by": args.by, "operator_groups": operator_groups(specs)} if args.by != "pooled" else {}),
-        "tasks": list(tasks), "modes": list(modes), "episodes": args.episodes, "seed": args.seed,
-        "env_kwargs": env_kwargs,
-        "episodes_planned": [{"user": s.user, "task": s.task, "mode": s.mode, "episode": s.episode,
-                              "seed": s.seed, "order": s.order} for s in design],
-    })  # fmt: skip
+    write_json(out / "design.json", design_record(args, specs, tasks, modes, env_kwargs, design))
 
     from tqdm import tqdm
 
@@ -338,8 +380,12 @@ def run(args: argparse.Namespace) -> int:
     start = time.perf_counter()
     try:
         complete = run_design(
-            out, design, specs, args.workers, env_kwargs=env_kwargs, on_episode=bar.update
-        )
+            out, design, specs, args.workers, env_kwargs=env_kwargs, on_episode=bar.update,
+            backend=args.backend, ray_address=args.ray_address,
+        )  # fmt: skip
+    except BackendError as exc:
+        bar.close()
+        _usage_error(str(exc))
     except ValueError as exc:
         bar.close()
         raise SystemExit(f"pvf benchmark: {exc}") from exc
@@ -357,7 +403,9 @@ def run(args: argparse.Namespace) -> int:
     groups = operator_groups(specs) if args.by == "operator" else None
     table = write_outputs(out, args.seed, title, groups=groups)
     print(table)
+    workers = args.workers or ("all" if args.backend == "ray" else os.cpu_count())
     print(
-        f"{len(design) - already} episodes run in {seconds:.1f} s with {args.workers} workers; outputs in {out}/"
+        f"{len(design) - already} episodes run in {seconds:.1f} s with {workers} workers "
+        f"({args.backend}); outputs in {out}/"
     )
     return 0

@@ -1,0 +1,106 @@
+"""The Ray backend: the same ``episodes.csv`` bytes as the local pool, resume across both.
+
+One local Ray instance (2 CPUs, no dashboard) serves the whole module: starting one takes
+seconds, so every test here that runs on Ray shares it.
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import subprocess
+import sys
+import time
+from collections.abc import Iterator
+from pathlib import Path
+from typing import Any
+
+import pytest
+
+from pvf_gym.cli import main
+
+ray = pytest.importorskip("ray")
+
+TINY = ["benchmark", "--operators", "population", "--users", "1", "--modes", "none,multi",
+        "--no-progress"]  # fmt: skip
+RESUMED = ["benchmark", "--operators", "population", "--users", "1", "--episodes", "8",
+           "--no-progress"]  # fmt: skip
+CLI = "import sys; from pvf_gym.cli import main; sys.exit(main(sys.argv[1:]))"
+
+
+@pytest.fixture(scope="module")
+def ray_instance() -> Iterator[Any]:
+    """A local Ray instance for the module; the CLI uses it instead of starting its own."""
+    ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
+    yield ray
+    ray.shutdown()
+
+
+def test_ray_and_local_write_byte_identical_episodes(tmp_path: Path, ray_instance: Any) -> None:
+    local, remote = tmp_path / "local", tmp_path / "ray"
+    assert main([*TINY, "--episodes", "2", "--workers", "1", "--out", str(local)]) == 0
+    assert main([*TINY, "--episodes", "2", "--workers", "2", "--backend", "ray",
+                 "--out", str(remote)]) == 0  # fmt: skip
+    assert (local / "episodes.csv").read_bytes() == (remote / "episodes.csv").read_bytes()
+    assert (local / "table.md").read_text() == (remote / "table.md").read_text()
+    assert ray.is_initialized(), "a caller's Ray instance is left running"
+
+
+def _session_alive(sid: int) -> bool:
+    """Whether any process of session ``sid`` (the killed run, its Ray daemons) still runs."""
+    for stat in Path("/proc").glob("[0-9]*/stat"):
+        try:
+            fields = stat.read_text().rsplit(")", 1)[1].split()
+        except OSError:
+            continue
+        if int(fields[3]) == sid:
+            return True
+    return False
+
+
+def _kill_part_way(args: list[str], out: Path) -> list[str]:
+    """Start ``pvf`` in its own session, kill -9 it once 5 rows are in; the rows kept."""
+    csv_path = out / "episodes.csv"
+    proc = subprocess.Popen([sys.executable, "-c", CLI, *args, "--out", str(out)],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True)  # fmt: skip
+    deadline = time.time() + 180
+    while time.time() < deadline and proc.poll() is None:
+        if csv_path.exists() and csv_path.read_text().count("\n") >= 6:
+            break
+        time.sleep(0.005)
+    os.killpg(proc.pid, signal.SIGKILL)
+    proc.wait()
+    deadline = time.time() + 30
+    while _session_alive(proc.pid) and time.time() < deadline:
+        time.sleep(0.1)
+    assert not _session_alive(proc.pid), "the killed run's Ray processes must go with it"
+    data = csv_path.read_bytes()
+    kept = data[: data.rfind(b"\n") + 1].decode().splitlines()[1:]
+    assert 5 <= len(kept) < 48, "the kill should land part-way"
+    return kept
+
+
+@pytest.fixture(scope="module")
+def reference(tmp_path_factory: pytest.TempPathFactory) -> bytes:
+    """``episodes.csv`` of the resumed design run without interruption (local, in-process)."""
+    out = tmp_path_factory.mktemp("reference")
+    assert main([*RESUMED, "--workers", "1", "--out", str(out)]) == 0
+    return (out / "episodes.csv").read_bytes()
+
+
+@pytest.mark.parametrize(
+    ("killed", "resumed"),
+    [(["--backend", "ray", "--workers", "2"], ["--workers", "1"]),
+     (["--workers", "1"], ["--backend", "ray", "--workers", "2"])],
+    ids=["ray-then-local", "local-then-ray"],
+)  # fmt: skip
+def test_a_run_killed_on_one_backend_resumes_on_the_other(
+    tmp_path: Path, ray_instance: Any, reference: bytes, killed: list[str], resumed: list[str]
+) -> None:
+    out = tmp_path / "run"
+    kept = _kill_part_way([*RESUMED, *killed], out)
+    assert main([*RESUMED, *resumed, "--out", str(out)]) == 0
+    after = (out / "episodes.csv").read_text().splitlines()[1:]
+    assert set(kept) <= set(after), "finished rows must survive unchanged"
+    assert (out / "episodes.csv").read_bytes() == reference
