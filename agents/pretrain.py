@@ -167,13 +167,7 @@ def fit(
         order = torch.randperm(len(x), generator=gen)
         for start in range(0, len(x), batch_size):
             idx = order[start : start + batch_size]
-            if algo == "sac":
-                mean, log_std, _ = model.actor.get_action_dist_params(x[idx])
-                loss = torch.mean((torch.tanh(mean) - y[idx]) ** 2)
-                loss = loss + 0.01 * torch.mean((log_std - target_log_std) ** 2)
-            else:
-                mean = model.policy.get_distribution(x[idx]).distribution.mean
-                loss = torch.mean((mean - y[idx]) ** 2)
+            loss = imitation_loss(model, algo, x[idx], y[idx], target_log_std)
             optimizer.zero_grad()
             loss.backward()
             optimizer.step()
@@ -181,6 +175,95 @@ def fit(
         with torch.no_grad():
             model.policy.log_std.fill_(target_log_std)
     return float(loss.detach())
+
+
+def imitation_loss(
+    model: Any, algo: str, x: Any, y: Any, target_log_std: float | None = None
+) -> Any:
+    """Mean squared error of the policy's mean action (SAC: squashed) against labels ``y``.
+
+    With ``target_log_std``, SAC's state-dependent log-std is also pulled toward it.
+    """
+    import torch
+
+    if algo == "sac":
+        mean, log_std, _ = model.actor.get_action_dist_params(x)
+        loss = torch.mean((torch.tanh(mean) - y) ** 2)
+        if target_log_std is not None:
+            loss = loss + 0.01 * torch.mean((log_std - target_log_std) ** 2)
+        return loss
+    mean = model.policy.get_distribution(x).distribution.mean
+    return torch.mean((mean - y) ** 2)
+
+
+class AnchoredOptimizer:
+    """The actor's optimizer, with a behaviour-cloning term added before every step.
+
+    Why: fine-tuning SAC from the cloned policy, its actor followed the gradient of a
+    critic that had seen almost only the teacher's actions, and the placement success
+    fell from 100 % to 0 % within 10k steps after the critic's warm-up, twice
+    (learning rates 3e-4 and 1e-4). Adding λ · MSE(π(s), a_teacher(s)) on a batch of the
+    imitation data to the actor's loss, as TD3+BC does (Fujimoto & Gu, NeurIPS 2021),
+    keeps the policy near the teacher where the critic knows little and lets the critic's
+    gradient move it where it does.
+
+    It wraps the optimizer SB3 built (``model.actor.optimizer``): SB3 calls
+    ``zero_grad``, backpropagates its own actor loss, then calls ``step``, where the
+    imitation gradient is added; ``param_groups`` and the state dict are the wrapped
+    optimizer's, so SB3's learning-rate schedule and checkpoints work unchanged.
+    ``normalize`` maps raw observations to what the policy sees now (the run's live
+    ``VecNormalize`` statistics).
+    """
+
+    def __init__(
+        self,
+        inner: Any,
+        model: Any,
+        algo: str,
+        obs: NDArray[np.float32],
+        labels: NDArray[np.float32],
+        weight: float,
+        normalize_obs: Callable[[NDArray[np.float32]], NDArray[np.float32]],
+        batch_size: int = 256,
+        seed: int = 0,
+    ) -> None:
+        import torch
+
+        self.inner, self.model, self.algo = inner, model, algo
+        self.obs, self.weight, self.normalize_obs = obs, float(weight), normalize_obs
+        self.labels = torch.as_tensor(labels.clip(-0.98, 0.98) if algo == "sac" else labels)
+        self.batch_size = int(batch_size)
+        self._rng = np.random.default_rng(seed)
+        self.last_loss = float("nan")
+
+    @property
+    def param_groups(self) -> Any:
+        """The wrapped optimizer's groups (SB3 sets their learning rate)."""
+        return self.inner.param_groups
+
+    def zero_grad(self, set_to_none: bool = True) -> None:
+        """Clear the gradients, as the wrapped optimizer does."""
+        self.inner.zero_grad(set_to_none=set_to_none)
+
+    def step(self, closure: Any = None) -> Any:
+        """Add the imitation term's gradient, then take the wrapped optimizer's step."""
+        import torch
+
+        idx = self._rng.integers(0, len(self.obs), self.batch_size)
+        x = torch.as_tensor(self.normalize_obs(self.obs[idx]), dtype=torch.float32)
+        loss = self.weight * imitation_loss(self.model, self.algo, x, self.labels[idx])
+        if loss.requires_grad:  # not while the critic warms up with the actor frozen
+            loss.backward()
+        self.last_loss = float(loss.detach())
+        return self.inner.step(closure)
+
+    def state_dict(self) -> dict[str, Any]:
+        """The wrapped optimizer's state (what a checkpoint stores)."""
+        return self.inner.state_dict()  # type: ignore[no-any-return]
+
+    def load_state_dict(self, state: dict[str, Any]) -> None:
+        """Restore the wrapped optimizer's state."""
+        self.inner.load_state_dict(state)
 
 
 def actor_parameters(model: Any, algo: str) -> list[Any]:
@@ -225,10 +308,11 @@ def pretrain(
     config: PretrainConfig,
     seed: int,
     normalize_obs: bool = True,
-) -> tuple[Demonstrations, FloatArray, FloatArray, dict[str, Any]]:
-    """Steps 1-3 of the module docstring on ``env``; the teacher-driven data, statistics, record.
+) -> tuple[Demonstrations, Demonstrations, FloatArray, FloatArray, dict[str, Any]]:
+    """Steps 1-3 of the module docstring on ``env``; the data, statistics and a record.
 
-    Returns the teacher-driven demonstrations (for SAC's replay buffer), the observation
+    Returns the teacher-driven demonstrations (for SAC's replay buffer), all the labelled
+    data of every round (for :class:`AnchoredOptimizer`), the observation
     mean and variance the policy was fitted with (the data's own with ``normalize_obs``,
     else 0 and 1: a run without ``VecNormalize`` feeds the policy raw observations), and
     a JSON-ready record of the rounds (samples, loss, and the success of whoever drove
@@ -271,4 +355,4 @@ def pretrain(
         "rounds": rounds,
         "wall_time_s": round(time.time() - start, 1),
     }
-    return driven, mean, var, record
+    return driven, data, mean, var, record

@@ -56,7 +56,7 @@ from agents.limits import (
     HumanLimits,
     Limits,
 )
-from agents.pretrain import PretrainConfig, actor_parameters, pretrain
+from agents.pretrain import AnchoredOptimizer, PretrainConfig, actor_parameters, pretrain
 from agents.route import RouteTeacher
 from agents.trained import (
     FORMAT_VERSION,
@@ -145,6 +145,8 @@ class TrainConfig:
     """The exploration noise the fine-tuning starts from, after pretraining (action units)."""
     critic_warmup_steps: int = 0
     """Timesteps at the start during which only the critic learns (the actor is frozen)."""
+    bc_weight: float = 0.0
+    """λ of the imitation term kept in the actor's loss (:class:`~agents.pretrain.AnchoredOptimizer`)."""
 
     def __post_init__(self) -> None:
         if self.algo not in ALGOS:
@@ -162,6 +164,10 @@ class TrainConfig:
             raise ValueError("pretraining needs --modes (the teacher acts under the limits)")
         if self.pretrain_episodes:
             self.pretrain_config()  # validates it
+        if self.bc_weight and not self.pretrain_episodes:
+            raise ValueError("--bc-weight needs --pretrain-episodes (the data it imitates)")
+        if not self.bc_weight >= 0:
+            raise ValueError(f"bc_weight={self.bc_weight!r} must be >= 0")
         if self.critic_warmup_steps < 0:
             raise ValueError(f"critic_warmup_steps={self.critic_warmup_steps} must be >= 0")
         if self.mode_weights and len(self.mode_weights) != len(self.modes):
@@ -221,6 +227,8 @@ class TrainConfig:
             ]  # fmt: skip
         if self.critic_warmup_steps:
             args += ["--critic-warmup-steps", str(self.critic_warmup_steps)]
+        if self.bc_weight:
+            args += ["--bc-weight", f"{self.bc_weight:g}"]
         for key, value in sorted(self.env_kwargs.items()):
             args += ["--env-kwarg", f"{key}={value!r}"]
         for key, value in sorted(self.hparams.items()):
@@ -446,7 +454,9 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
             **config.hparams,
         )
         if config.pretrain_episodes:
-            pretraining = _pretrain(model, config, venv)
+            pretraining = _pretrain(model, config, venv, out)
+    if config.bc_weight:
+        _anchor(model, config, out)
     segment: dict[str, Any] = {
         "started": time.strftime("%Y-%m-%dT%H:%M:%S"),
         "started_unix": round(start, 1),
@@ -555,12 +565,18 @@ def limits_meta(config: TrainConfig) -> dict[str, Any] | None:
     return record
 
 
-def _pretrain(model: Any, config: TrainConfig, venv: Any) -> dict[str, Any]:
+PRETRAIN_DATA = "pretrain_data.npz"
+"""The labelled imitation data of a ``--bc-weight`` run (raw observations, labels)."""
+
+
+def _pretrain(model: Any, config: TrainConfig, venv: Any, out: Path) -> dict[str, Any]:
     """Imitate the route teacher (:mod:`agents.pretrain`) before the RL algorithm starts.
 
     The fitted observation statistics become the ``VecNormalize`` statistics, so the
     policy sees the observations it was fitted on; SAC's replay buffer starts with the
-    teacher-driven transitions (raw observations and rewards, as SB3 stores them).
+    teacher-driven transitions (raw observations and rewards, as SB3 stores them). With
+    ``bc_weight`` the labelled data is kept in ``out/pretrain_data.npz`` for the
+    imitation term, so a resumed run keeps it too.
     """
     limits = config.limits()
     assert limits is not None
@@ -571,11 +587,14 @@ def _pretrain(model: Any, config: TrainConfig, venv: Any) -> dict[str, Any]:
     def label(obs: Any) -> Any:
         return teacher(obs, {})
 
-    driven, mean, var, record = pretrain(
+    driven, data, mean, var, record = pretrain(
         model, config.algo, env, label, config.pretrain_config(), config.seed + 7_000_000,
         normalize_obs=config.normalize,
     )  # fmt: skip
     env.close()
+    if config.bc_weight:
+        with atomic_write(out / PRETRAIN_DATA, "wb") as fh:
+            np.savez(fh, obs=data.obs, labels=data.labels)
     if config.normalize:
         venv.obs_rms.mean, venv.obs_rms.var = mean.copy(), var.copy()
         venv.obs_rms.count = float(len(driven.obs))
@@ -589,6 +608,24 @@ def _pretrain(model: Any, config: TrainConfig, venv: Any) -> dict[str, Any]:
             )  # fmt: skip
         record["replay_buffer_prefill"] = int(model.replay_buffer.size() * n)
     return record
+
+
+def _anchor(model: Any, config: TrainConfig, out: Path) -> None:
+    """Wrap the actor's optimizer in an :class:`~agents.pretrain.AnchoredOptimizer`."""
+    path = out / PRETRAIN_DATA
+    _require(path, "the imitation data (--bc-weight) of")
+    with np.load(path) as data:
+        obs, labels = data["obs"], data["labels"]
+    venv = model.get_vec_normalize_env()
+
+    def seen(raw: Any) -> Any:
+        return raw if venv is None else venv.normalize_obs(raw)
+
+    holder = model.actor if config.algo == "sac" else model.policy
+    holder.optimizer = AnchoredOptimizer(
+        holder.optimizer, model, config.algo, obs, labels, config.bc_weight, seen,
+        seed=config.seed + int(model.num_timesteps),
+    )  # fmt: skip
 
 
 class CriticWarmup:

@@ -12,7 +12,15 @@ import pytest
 import agents
 import pvf_gym
 from agents.limits import HumanLimits, Limits
-from agents.pretrain import PretrainConfig, actor_parameters, collect, fit, normalize
+from agents.pretrain import (
+    AnchoredOptimizer,
+    PretrainConfig,
+    actor_parameters,
+    collect,
+    fit,
+    imitation_loss,
+    normalize,
+)
 from agents.route import RouteTeacher
 from agents.training import CriticWarmup, TrainConfig, train
 from pvf_gym.benchmark import run_episode
@@ -67,6 +75,38 @@ def test_fit_reproduces_a_known_mapping(algo: str) -> None:
     env.close()
 
 
+@pytest.mark.parametrize("algo", ["ppo", "sac"])
+def test_anchored_optimizer_adds_the_imitation_gradient(algo: str) -> None:
+    """With no RL loss at all, steps of the wrapped optimizer alone fit the labels."""
+    import torch
+
+    env = _env()
+    model = _model(algo, env)
+    holder = model.actor if algo == "sac" else model.policy
+    rng = np.random.default_rng(1)
+    obs = rng.normal(size=(512, 15)).astype(np.float32)
+    labels = np.tile(np.array([[0.5, -0.3, 0.2]], np.float32), (512, 1))
+    x, y = torch.as_tensor(obs), torch.as_tensor(labels)
+    anchored = AnchoredOptimizer(holder.optimizer, model, algo, obs, labels, 1.0, lambda o: o)
+    assert anchored.param_groups is holder.optimizer.param_groups
+    before = float(imitation_loss(model, algo, x, y))
+    for _ in range(200):
+        anchored.zero_grad()
+        anchored.step()
+    after = float(imitation_loss(model, algo, x, y))
+    assert after < 0.5 * before  # nothing else moves the actor here
+    for p in actor_parameters(model, algo):
+        p.requires_grad_(False)
+    frozen = [p.detach().clone() for p in actor_parameters(model, algo)]
+    anchored.zero_grad()
+    anchored.step()  # the critic's warm-up: no imitation gradient, no error
+    moved = [
+        not torch.equal(a, p) for a, p in zip(frozen, actor_parameters(model, algo), strict=True)
+    ]
+    assert not any(moved)
+    env.close()
+
+
 def test_critic_warmup_freezes_the_actor_only_until_its_step() -> None:
     from stable_baselines3.common.vec_env import DummyVecEnv
 
@@ -99,12 +139,13 @@ def test_pretrained_run_imitates_the_teacher(tmp_path: Path, algo: str) -> None:
         {"n_steps": 128, "batch_size": 64, "n_epochs": 1}
         if algo == "ppo" else {"learning_starts": 0, "batch_size": 64}
     )  # fmt: skip
+    anchor = {"bc_weight": 5.0, "critic_warmup_steps": 128} if algo == "sac" else {}
     config = TrainConfig(
         algo=algo, modes=["none", "single", "multi"], timesteps=256, out=str(tmp_path / "r"),
         n_envs=1, vec_env="dummy", hparams=hparams, normalize=algo == "ppo",
         net_arch=[64, 64], checkpoint_freq=256, eval_freq=256, curve_episodes=1,
         final_eval_episodes=1, final_eval_modes=["none"], progress_bar=False,
-        pretrain_episodes=6, dagger_rounds=1, critic_warmup_steps=256,
+        pretrain_episodes=6, dagger_rounds=1, **({"critic_warmup_steps": 256} | anchor),
     )  # fmt: skip
     out = train(config)
     meta = json.loads((out / "model.json").read_text())
@@ -113,7 +154,7 @@ def test_pretrained_run_imitates_the_teacher(tmp_path: Path, algo: str) -> None:
     assert [r["driver"] for r in rounds] == ["teacher", "policy"]
     assert rounds[0]["success"] == 1.0 and rounds[1]["samples"] > rounds[0]["samples"]
     assert "--pretrain-episodes 6 --dagger-rounds 1" in meta["command"]
-    assert "--critic-warmup-steps 256" in meta["command"]
+    assert f"--critic-warmup-steps {128 if anchor else 256}" in meta["command"]
     operator = agents.load(out)
     env = gym.make(pvf_gym.ENV_ID, assistance="none")
     log = run_episode(env, operator, seed=10_000, task="upper")
@@ -121,3 +162,6 @@ def test_pretrained_run_imitates_the_teacher(tmp_path: Path, algo: str) -> None:
     assert log.success, "the cloned policy should place the object unguided"
     if algo == "sac":
         assert meta["pretraining"]["replay_buffer_prefill"] == rounds[0]["samples"]
+        assert "--bc-weight 5" in meta["command"]
+        with np.load(out / "pretrain_data.npz") as kept:
+            assert len(kept["obs"]) == rounds[-1]["samples"] == len(kept["labels"])

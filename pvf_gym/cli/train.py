@@ -142,6 +142,11 @@ def add_parser(sub: Any) -> None:
         help="freeze the actor for the first N timesteps so the critic learns first",
     )  # fmt: skip
     p.add_argument(
+        "--bc-weight", type=float, default=0.0, metavar="LAMBDA",
+        help="with --pretrain-episodes: keep λ·MSE(policy, teacher) on the imitation data in "
+        "the actor's loss while the RL algorithm fine-tunes (default 0: none)",
+    )  # fmt: skip
+    p.add_argument(
         "--curve-episodes", type=int, default=4,
         help="with --modes: episodes per task and mode at each learning-curve point",
     )  # fmt: skip
@@ -194,6 +199,7 @@ def run(args: argparse.Namespace) -> int:
             pretrain_noise=args.pretrain_noise,
             explore_std=args.explore_std,
             critic_warmup_steps=args.critic_warmup_steps,
+            bc_weight=args.bc_weight,
         )
         out = train(config)
     meta = json.loads((out / "model.json").read_text())
