@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import copy
 import pickle
+from pathlib import Path
 
 import gymnasium as gym
 import mujoco
@@ -119,3 +120,37 @@ def test_shipped_scenes_carry_their_data_sheet_speed_limits() -> None:
     np.testing.assert_allclose(np.degrees(iiwa), [85, 85, 100, 75, 130, 135, 135], atol=1e-4)
     arm6 = joint_speed_limits(CupboardScene(asset_path("arm6_cupboard.xml")))
     np.testing.assert_allclose(arm6, np.full(6, math.pi), atol=1e-6)
+
+
+def test_mujoco_warnings_go_to_info_and_no_log_file_is_written(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capfd: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.chdir(tmp_path)
+    handler = mujoco.get_mju_user_warning()
+    env = CupboardEnv(max_force=1e12)  # deliberately unstable: a push of 1e12 N
+    _, info = env.reset(seed=0)
+    assert info["physics_warning"] == ""
+    _, _, terminated, _, info = env.step(np.ones(3, dtype=np.float32))
+    assert info["physics_error"] and terminated
+    text = info["physics_warning"]
+    assert text.startswith("Nan, Inf or huge value in QACC at DOF") and "unstable" in text
+    assert "Time = " in text, "the text MuJoCo's handler got, not one rebuilt from counters"
+    _, _, terminated, _, info = env.step(np.zeros(3, dtype=np.float32))
+    assert not info["physics_error"] and info["physics_warning"] == "" and not terminated
+    assert list(tmp_path.iterdir()) == [], "MuJoCo must not write MUJOCO_LOG.TXT"
+    assert "WARNING" not in capfd.readouterr().out
+    assert mujoco.get_mju_user_warning() is handler, "the previous handler is restored"
+
+
+def test_counted_warnings_without_text_are_spelled_out() -> None:
+    from pvf_gym.scene.mujoco_log import counter_text
+
+    numbers = np.zeros(int(mujoco.mjtWarning.mjNWARNING), dtype=np.int32)
+    lastinfo = np.zeros_like(numbers)
+    assert counter_text(numbers, lastinfo) == ""
+    numbers[mujoco.mjtWarning.mjWARN_BADQVEL] = 2
+    lastinfo[mujoco.mjtWarning.mjWARN_BADQVEL] = 3
+    assert counter_text(numbers, lastinfo) == (
+        f"{mujoco.mju_warningText(mujoco.mjtWarning.mjWARN_BADQVEL, 3)} (2x)"
+    )
+    assert "QVEL at DOF 3" in counter_text(numbers, lastinfo)

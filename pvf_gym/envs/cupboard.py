@@ -32,6 +32,7 @@ from pvf_gym.jit import bound_entry_point
 from pvf_gym.paths import asset_path
 from pvf_gym.scene import CupboardScene
 from pvf_gym.scene.limits import joint_speed_limits, speed_units
+from pvf_gym.scene.mujoco_log import WarningCatcher, counter_text
 from pvf_gym.scene.native import mujoco_functions
 
 FloatArray = NDArray[np.float64]
@@ -132,7 +133,10 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     and `assistance_force` (3,) in N, `success` (bool), `lyapunov` (V of eq. 12 with M from
     `mj_fullM` and the applied weights), `energy` (the storage H = V + the orientation and
     posture springs' potentials, J), `tank_energy` (T of the energy tank, J; 0 when the tank
-    is off), `physics_error` (bool), plus `object_position`, `distance_to_goal`,
+    is off), `physics_error` (bool), `physics_warning` (str: the text of MuJoCo's warnings
+    during this step, e.g. "Nan, Inf or huge value in QACC at DOF 0. The simulation is
+    unstable. Time = 0.0120.", else ""; MuJoCo neither prints it nor writes
+    `MUJOCO_LOG.TXT`), plus `object_position`, `distance_to_goal`,
     `torque_saturated` and the four reward terms.
 
     ## Arguments
@@ -302,6 +306,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._obs32 = np.zeros(OBS_SIZE, dtype=np.float32)
         self._measures = np.zeros(4)
         self._warnings = 0
+        self._mujoco_warnings = WarningCatcher()
+        self._physics_warning = ""
         self._goal = np.zeros(3)
         self._place = np.zeros(3)
         self._compiled_guides = compile_guides(self.guides)
@@ -421,6 +427,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._needs_reset = False
         self._contact_state[0] = int(self.scene.in_collision())
         self._warnings = self.scene.warning_count()
+        self._physics_warning = ""
         self._tick()
         obs = self._observe()
         self._to_go = self._measures[O_TO_GO] + self._measures[O_TRACKING]
@@ -449,12 +456,17 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._force[:] = (a[0] * self.max_force, a[1] * self.max_force, a[2] * self.max_force)
         effort = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
 
-        new_collisions, collided, warnings = self._simulate()
+        with self._mujoco_warnings:
+            new_collisions, collided, warnings = self._simulate()
         # MuJoCo checks every state and acceleration; a bad one raises a warning counter
         # (and MuJoCo resets the data), so a rise in the counters is the physics error.
         physics_error = warnings > self._warnings
         self._warnings = warnings
+        self._physics_warning = self._mujoco_warnings.take()
         if physics_error:
+            if not self._physics_warning:
+                w = self.scene.data.warning
+                self._physics_warning = counter_text(w.number, w.lastinfo)
             # Restart from home so every reported number is finite, and return the last
             # good observation.
             obs = self._last_obs.copy()
@@ -583,6 +595,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             "energy": self.controller.energy,
             "tank_energy": self.controller.tank_energy,
             "physics_error": bool(physics_error),
+            "physics_warning": self._physics_warning,
             "object_position": obj.copy(),
             "distance_to_goal": float(self._measures[O_GOAL_DIST]),
             "torque_saturated": bool(vec[6]),
