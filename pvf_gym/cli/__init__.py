@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 from collections.abc import Sequence
 
-from pvf_gym.cli import benchmark, demo, demos, guides, operators, train
+from pvf_gym.cli import benchmark, demo, demos, guides, operators, sweep, train
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -19,6 +19,7 @@ def build_parser() -> argparse.ArgumentParser:
     demos.add_parser(sub)
     guides.add_parser(sub)
     operators.add_parser(sub)
+    sweep.add_parser(sub)
     train.add_parser(sub)
     from pvf_gym.cli import stability
 

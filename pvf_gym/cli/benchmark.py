@@ -37,10 +37,16 @@ def _count(n: int, noun: str) -> str:
 def add_parser(sub: Any) -> None:
     """Register the ``benchmark`` subcommand."""
     p = sub.add_parser("benchmark", help="three-mode comparison: table, figure, statistics")
+    add_design_arguments(p, DEFAULT_OPERATORS)
+    p.set_defaults(func=run)
+
+
+def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> None:
+    """The flags that make a design and run it, shared by ``pvf benchmark`` and ``pvf sweep``."""
     p.add_argument(
         "--operators",
-        default=DEFAULT_OPERATORS,
-        help=f"(default {DEFAULT_OPERATORS!r}) "
+        default=default_operators,
+        help=f"(default {default_operators!r}) "
         "comma-separated: 'population' (the scripted users), shipped trained operators by "
         "name, or [NAME=]MODULE:FACTORY[?KEY=VALUE&KEY=VALUE...]: a factory imported with the "
         "current folder on sys.path (like python -m), called with the KEY=VALUE kwargs (parsed "
@@ -89,7 +95,6 @@ def add_parser(sub: Any) -> None:
         "are parsed, anything else or a quoted value is a string); repeatable",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
-    p.set_defaults(func=run)  # fmt: skip
 
 
 def add_backend_arguments(p: argparse.ArgumentParser) -> None:

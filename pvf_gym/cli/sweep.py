@@ -1,0 +1,200 @@
+"""``pvf sweep``: the benchmark over a grid of env kwargs, on either backend, resumable.
+
+    pvf sweep --param k=300,700,1500 --param b=20,50 --param energy_tank=false,true \
+        --operators population --out runs/sweep_gains
+    pvf sweep --param k=300,700 --backend ray --ray-address auto --out runs/sweep_k
+
+Every flag of ``pvf benchmark`` means the same here; ``--param KEY=V1,V2,...`` (repeatable)
+names a ``CupboardEnv`` keyword and its values, parsed like ``--env-kwarg`` values. All
+points' episodes go to one set of workers, so the start-up is paid once; each point is a
+benchmark run of its own under ``OUT/points/`` (see :mod:`pvf_gym.benchmark.sweep`).
+"""
+
+from __future__ import annotations
+
+import argparse
+import datetime as dt
+import json
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+from pvf_gym.benchmark.backends import BackendError
+from pvf_gym.benchmark.design import check_choices, check_env_kwargs, make_design
+from pvf_gym.cli.benchmark import (
+    _count,
+    _usage_error,
+    add_design_arguments,
+    check_backend,
+    check_same_env_kwargs,
+    design_record,
+    operator_groups,
+    operator_specs,
+    parse_env_kwargs,
+    parse_value,
+    previous_design,
+    resolve_by,
+)
+from pvf_gym.control import ASSISTANCE_MODES
+
+
+def add_parser(sub: Any) -> None:
+    """Register the ``sweep`` subcommand."""
+    p = sub.add_parser(
+        "sweep",
+        help="the benchmark over a grid of env kwargs: one table, figures per parameter",
+        description=__doc__.split("\n\n")[0] if __doc__ else None,
+    )
+    p.add_argument(
+        "--param",
+        action="append",
+        default=[],
+        required=True,
+        metavar="KEY=V1,V2,...",
+        help="a CupboardEnv keyword and the values to sweep (parsed as in --env-kwarg); "
+        "repeatable, the grid is every combination",
+    )
+    add_design_arguments(p, "population")
+    p.set_defaults(func=run)
+
+
+def parse_params(tokens: Sequence[str], fixed: dict[str, Any]) -> dict[str, list[Any]]:
+    """``--param`` flags as {key: values}; errors name the flag and what is valid."""
+    params: dict[str, list[Any]] = {}
+    for token in tokens:
+        key, sep, raw = token.partition("=")
+        key = key.strip()
+        if not sep or not key:
+            raise ValueError(f"--param {token!r} must be KEY=V1,V2,...")
+        if key in params:
+            raise ValueError(f"--param {key!r} given twice; give all its values in one flag")
+        if key in fixed:
+            raise ValueError(f"--param {key!r} is also an --env-kwarg; give it in one of them")
+        try:
+            check_env_kwargs({key: None})
+        except ValueError as exc:
+            raise ValueError(f"--param {token!r}: {exc}") from exc
+        values = [parse_value(v.strip()) for v in raw.split(",") if v.strip()]
+        if not values:
+            raise ValueError(f"--param {token!r} has no values; write KEY=V1,V2,...")
+        if len({json.dumps(v) for v in values}) != len(values):
+            raise ValueError(f"--param {token!r} repeats a value")
+        params[key] = values
+    return params
+
+
+def run(args: argparse.Namespace) -> int:
+    """Validate every point, run all missing episodes, write each point's and the sweep's reports."""
+    from pvf_gym.benchmark.outputs import write_outputs
+    from pvf_gym.benchmark.runner import Job, check_env, check_operators_on_env, run_jobs
+    from pvf_gym.benchmark.sweep import (
+        check_same_grid,
+        grid_points,
+        point_folder,
+        point_label,
+        sweep_record,
+        write_sweep_outputs,
+    )
+    from pvf_gym.files import write_json_atomic
+
+    try:
+        if args.episodes < 1:
+            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+        if args.workers is not None and args.workers < 1:
+            raise ValueError(f"--workers must be >= 1, got {args.workers}")
+        modes = check_choices(
+            tuple(m.strip() for m in args.modes.split(",") if m.strip()), ASSISTANCE_MODES,
+            "--modes",
+        )  # fmt: skip
+        specs = operator_specs(args.operators, args.users, args.seed)
+        fixed = parse_env_kwargs(args.env_kwarg)
+        params = parse_params(args.param, fixed)
+        check_backend(args.backend, args.ray_address)
+        points = grid_points(params)
+        kwargs = [{**fixed, **point} for point in points]
+        env_tasks = [check_env(k, modes[0]) for k in kwargs]
+        check_operators_on_env(specs, kwargs[0], modes[0], env_tasks[0][0])
+        designs = []
+        for point, tasks in zip(points, env_tasks, strict=True):
+            chosen = (
+                tasks
+                if args.tasks is None
+                else check_choices(
+                    tuple(t.strip() for t in args.tasks.split(",") if t.strip()), tasks,
+                    f"--tasks at {point_label(point)}",
+                )
+            )  # fmt: skip
+            designs.append((chosen, make_design(specs, chosen, modes, args.episodes, args.seed,
+                                                all_tasks=tasks)))  # fmt: skip
+    except ValueError as exc:
+        _usage_error(str(exc))
+
+    args.by = resolve_by(args.by, specs)
+    out = args.out or Path("runs") / f"sweep-{dt.datetime.now():%Y%m%d-%H%M%S}"
+    folders = [point_folder(i, p) for i, p in enumerate(points)]
+    record = sweep_record(params, fixed, folders)
+    jobs = [Job(out / "points" / f, d, k) for f, (_, d), k in zip(folders, designs, kwargs, strict=True)]  # fmt: skip
+    try:
+        previous = previous_design(out / "sweep.json")
+        if previous is not None:
+            check_same_grid(previous, record, out)
+        for job in jobs:
+            before = previous_design(job.out / "design.json")
+            if before is not None:
+                check_same_env_kwargs(before, job.env_kwargs, str(job.out))
+    except ValueError as exc:
+        _usage_error(str(exc))
+    out.mkdir(parents=True, exist_ok=True)
+    write_json_atomic(out / "sweep.json", record)
+    for job, (tasks, design) in zip(jobs, designs, strict=True):
+        job.out.mkdir(parents=True, exist_ok=True)
+        write_json_atomic(
+            job.out / "design.json",
+            design_record(args, specs, tasks, modes, job.env_kwargs, design),
+        )
+
+    from tqdm import tqdm
+
+    from pvf_gym.benchmark.results import EpisodeFile
+
+    total = sum(len(job.design) for job in jobs)
+    already = 0
+    for job in jobs:
+        if (job.out / "episodes.csv").exists():
+            existing = EpisodeFile(job.out / "episodes.csv")
+            already += len(existing.done() & {s.key for s in job.design})
+            existing.close()
+    bar = tqdm(total=total, initial=already, unit="episode", desc="sweep", disable=args.no_progress)
+    start = time.perf_counter()
+    try:
+        complete, _ = run_jobs(
+            jobs, specs, args.workers, bar.update, args.backend, args.ray_address
+        )
+    except BackendError as exc:
+        bar.close()
+        _usage_error(str(exc))
+    except ValueError as exc:
+        bar.close()
+        raise SystemExit(f"pvf sweep: {exc}") from exc
+    bar.close()
+    seconds = time.perf_counter() - start
+    if not complete:
+        print(f"stopped: {out}/points/*/episodes.csv keep the finished episodes; "
+              "rerun the same command to resume")  # fmt: skip
+        return 130
+    groups = operator_groups(specs) if args.by == "operator" else None
+    for job, point, (tasks, _) in zip(jobs, points, designs, strict=True):
+        title = (
+            f"pvf sweep at {point_label(point)}: {_count(len(specs), 'operator')} × "
+            f"{_count(len(tasks), 'task')} × {_count(len(modes), 'mode')} × "
+            f"{_count(args.episodes, 'episode')}"
+        )
+        write_outputs(job.out, args.seed, title, groups=groups)
+    title = (
+        f"pvf sweep: {_count(len(points), 'point')} × {_count(len(specs), 'operator')} × "
+        f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
+    )
+    print(write_sweep_outputs(out, record, title))
+    print(f"{total - already} episodes run in {seconds:.1f} s ({args.backend}); outputs in {out}/")
+    return 0
