@@ -163,6 +163,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     | `collision_penalty`, `contact_penalty`, `effort_weight` | 1.0, 0.1, 0.01 | reward weights |
     | `render_mode` | `None` | `None`, `"rgb_array"` (`mujoco.Renderer`; headless with `MUJOCO_GL=egl`) or `"human"` (`mujoco.viewer`) |
     | `width`, `height`, `camera` | 640, 480, `"overview"` | rendering |
+    | `show_guides` | `True` | draw the guide rails, the carts (sized by p_i) and the goal in rendered frames |
     | `xml_file` | `None` | another MJCF scene meeting `pvf_gym.scene.SCENE_CONTRACT` (checked at load) |
 
     ## Copies
@@ -219,6 +220,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         height: int = 480,
         camera: str = "overview",
         xml_file: str | os.PathLike[str] | None = None,
+        show_guides: bool = True,
     ) -> None:
         # Pickling rebuilds the env from its kwargs (Gymnasium's EzPickle convention).
         EzPickle.__init__(
@@ -233,7 +235,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             progress_weight=progress_weight, success_bonus=success_bonus,
             collision_penalty=collision_penalty, contact_penalty=contact_penalty,
             effort_weight=effort_weight, render_mode=render_mode, width=width, height=height,
-            camera=camera, xml_file=xml_file,
+            camera=camera, xml_file=xml_file, show_guides=show_guides,
         )  # fmt: skip
         self.assistance = check_mode(assistance)
         self.scene = CupboardScene(xml_file)
@@ -246,6 +248,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
                 raise ValueError(f"{name}={value!r} must be > 0")
         self.guides = _resolve_guides(guides)
         self._rails = _sample_rails(self.guides, np.linspace(0.0, 1.0, _RAIL_SAMPLES))
+        self._drawn_rails = [markers.simplify_polyline(r) for r in self._rails]
         source = guides if isinstance(guides, (str, os.PathLike)) else type(self.guides).__name__
         check_workspace(self.scene, self.guides.names, self._rails, str(source or "default"))
         self._tasks: dict[str, Task] = resolve_tasks(self.scene, self.guides.names, self._rails)
@@ -271,6 +274,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self.effort_weight = float(effort_weight)
         self.render_mode = render_mode
         self.width, self.height, self.camera = int(width), int(height), camera
+        self.show_guides = bool(show_guides)
         self.dt = self.scene.dt * self.frame_skip
         self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
 
@@ -624,8 +628,11 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
 
     # ------------------------------------------------------------------ rendering
     def _draw_markers(self, scn: mujoco.MjvScene) -> None:
+        if not self.show_guides:
+            return
         carts = self._means.copy()
-        markers.add_guides(scn, self._rails, carts, self.controller.probabilities, self._goal)
+        p = self.controller.probabilities
+        markers.add_guides(scn, self._drawn_rails, carts, p, self._goal)
 
     def render(self) -> NDArray[np.uint8] | None:
         """``rgb_array``: an (height, width, 3) image; ``human``: update the viewer window."""

@@ -4,6 +4,15 @@ They are added to an ``MjvScene`` after ``mjv_updateScene`` (the renderer's scen
 passive viewer's ``user_scn``), so they never enter the physics. A person watching sees
 what the controller does: each rail as a tube, each cart as a sphere whose size and
 opacity grow with its probability p_i, and the goal of the intended task.
+
+Each capsule is a separate draw of some 900 triangles in every render pass, so on a
+CPU-only OpenGL (EGL on llvmpipe) a rail drawn from its 200 sampled segments cost about
+2 ms per segment, 80 % of an ``rgb_array`` frame. A rail is drawn instead from the fewest
+segments that stay within :data:`RAIL_TOLERANCE` of the sampled polyline
+(:func:`simplify_polyline`, Ramer-Douglas-Peucker): 12-15 per shipped guide, and the
+frames look as before. GL lines (``mjGEOM_LINE``) would be cheaper still, but they are
+unlit, cast no shadow and keep their pixel width at any depth, so the rail's place in
+space is harder to read.
 """
 
 from __future__ import annotations
@@ -26,6 +35,9 @@ GUIDE_COLOURS = np.array(
     dtype=np.float32,
 )
 _EYE = np.eye(3).ravel()
+RAIL_TOLERANCE = 0.0005
+"""Largest distance (m) between a drawn rail and its sampled polyline: a tenth of the tube's
+radius, so the fewer segments look the same."""
 
 
 def guide_colour(i: int) -> NDArray[np.float32]:
@@ -42,10 +54,38 @@ def _add(scene: mujoco.MjvScene) -> mujoco.MjvGeom | None:
     return geom
 
 
+def simplify_polyline(points: FloatArray, tolerance: float = RAIL_TOLERANCE) -> FloatArray:
+    """The points of ``points`` (n, 3) a polyline within ``tolerance`` of it needs (RDP).
+
+    Keeps both ends; between two kept points, the farthest point from their segment is kept
+    too while it is farther than ``tolerance``, recursively.
+    """
+    pts = np.asarray(points, dtype=np.float64)
+    if len(pts) <= 2:
+        return pts.copy()
+    keep = np.zeros(len(pts), dtype=bool)
+    keep[[0, -1]] = True
+    spans = [(0, len(pts) - 1)]
+    while spans:
+        i, j = spans.pop()
+        if j <= i + 1:
+            continue
+        a, ab = pts[i], pts[j] - pts[i]
+        inner = pts[i + 1 : j] - a
+        length2 = float(ab @ ab)
+        t = np.clip(inner @ ab / length2, 0.0, 1.0) if length2 > 0.0 else np.zeros(len(inner))
+        dist = np.linalg.norm(inner - t[:, None] * ab, axis=1)
+        k = int(np.argmax(dist))
+        if dist[k] > tolerance:
+            keep[i + 1 + k] = True
+            spans += [(i, i + 1 + k), (i + 1 + k, j)]
+    return pts[keep]
+
+
 def add_polyline(
     scene: mujoco.MjvScene, points: FloatArray, rgba: NDArray[np.float32], width: float = 0.006
 ) -> None:
-    """Draw a polyline as thin capsules (visible from any camera, unlike GL lines)."""
+    """Draw a polyline as thin capsules, one per segment (see :func:`simplify_polyline`)."""
     for a, b in zip(points[:-1], points[1:], strict=True):
         geom = _add(scene)
         if geom is None:
@@ -75,7 +115,7 @@ def add_guides(
     probabilities: FloatArray,
     goal: FloatArray | None = None,
 ) -> None:
-    """Draw every rail, its cart sized by p_i, and the intended goal."""
+    """Draw every rail (pass them simplified), its cart sized by p_i, and the intended goal."""
     for i, rail in enumerate(rails):
         colour = guide_colour(i)
         colour[3] = 0.6
