@@ -26,6 +26,7 @@ from pvf_gym.envs.reference import ReferencePath
 from pvf_gym.envs.reset_options import check_qvel, reach_hint, unreachable_message
 from pvf_gym.envs.snapshot import copy_state
 from pvf_gym.envs.tasks import Task, arm_reach, check_workspace, resolve_tasks
+from pvf_gym.envs.viewer import HumanViewer, camera_id, check_display
 from pvf_gym.guides import GuideSet, load_guides
 from pvf_gym.guides.compiled import compile_guides
 from pvf_gym.jit import bound_entry_point
@@ -70,6 +71,21 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     frame, in units of `max_force` newtons. It is applied through `qfrc_applied` as J_pᵀ F
     (what `mj_applyFT` computes) and held for the whole env step. Finite actions outside [-1, 1] are
     clipped; wrong shapes and NaN or inf raise `ValueError`.
+
+    ## A person as the operator
+
+    The scene has a mocap body `hand` (`pvf_gym.scene.cupboard.HAND_BODY`: visible in the
+    viewer, massless, colliding with nothing), put on the wrist at every reset. A person
+    moves it in the `render_mode="human"` viewer (double-click, then Ctrl+right-drag in the
+    vertical plane facing the camera, Shift+Ctrl+right-drag in the horizontal plane), or
+    with the keys through `pvf_gym.envs.hand.KeyboardOperator`. Their force on the robot is
+    a human-arm coupling between hand and wrist,
+    F = K_h (x_hand − x_wrist) − D_h ẋ_wrist with K_h = 400 N/m, D_h = 25 N·s/m, its norm
+    clipped at `max_force`; `pvf_gym.envs.hand.HandOperator` computes it, and it **is**
+    the action, so `info["operator_force"]`, the effort reward and every benchmark measure
+    count it. The viewer's own mouse spring never acts on the arm: the viewer zeroes
+    `xfrc_applied` after each sync, and the hand stays its selection (a drag begun on a
+    link drags the hand). See `pvf_gym.envs.viewer` for the viewer's facts this relies on.
 
     ## Observation Space
 
@@ -161,7 +177,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     | `success_tolerance`, `success_speed` | 0.03, 0.05 | placement tolerance m, speed m/s |
     | `progress_weight`, `success_bonus` | 10.0, 10.0 | reward weights |
     | `collision_penalty`, `contact_penalty`, `effort_weight` | 1.0, 0.1, 0.01 | reward weights |
-    | `render_mode` | `None` | `None`, `"rgb_array"` (`mujoco.Renderer`; headless with `MUJOCO_GL=egl`) or `"human"` (`mujoco.viewer`) |
+    | `render_mode` | `None` | `None`, `"rgb_array"` (`mujoco.Renderer`; headless with `MUJOCO_GL=egl`) or `"human"` (`pvf_gym.envs.viewer.HumanViewer`: MuJoCo's passive viewer on `camera`, paced to real time, with an overlay of mode, time, each guide's p, tracking error and the real-time factor; `NoDisplayError` at construction where no window can open; `env.unwrapped.viewer` once open) |
     | `width`, `height`, `camera` | 640, 480, `"overview"` | rendering |
     | `show_guides` | `True` | draw the guide rails, the carts (sized by p_i) and the goal in rendered frames |
     | `xml_file` | `None` | another MJCF scene meeting `pvf_gym.scene.SCENE_CONTRACT` (checked at load) |
@@ -243,6 +259,10 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             raise ValueError(
                 f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']} or None"
             )
+        if render_mode == "human":
+            # Fail here, as a Python error, rather than at the first render (see viewer.py).
+            camera_id(self.scene.model, camera)
+            check_display()
         for name, value in (("max_force", max_force), ("frame_skip", frame_skip)):
             if not value > 0:
                 raise ValueError(f"{name}={value!r} must be > 0")
@@ -347,7 +367,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         bounds = OBS_BOUNDS.astype(np.float32)
         self.observation_space = spaces.Box(-bounds, bounds, dtype=np.float32)
         self._renderer: mujoco.Renderer | None = None
-        self._viewer: Any = None
+        self._viewer: HumanViewer | None = None
         self._current_task = self.tasks[0]
         self._last_obs = np.zeros(OBS_SIZE, dtype=np.float32)
         # The episode counters exist only from reset on; step refuses to run before it.
@@ -643,15 +663,28 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             self._draw_markers(self._renderer.scene)
             return self._renderer.render()
         if self.render_mode == "human":
-            from mujoco import viewer
-
             if self._viewer is None:
-                self._viewer = viewer.launch_passive(self.scene.model, self.scene.data)
-            with self._viewer.lock():
-                self._viewer.user_scn.ngeom = 0
-                self._draw_markers(self._viewer.user_scn)
-            self._viewer.sync()
+                self._viewer = HumanViewer(
+                    self.scene.model, self.scene.data, self.camera, self.scene.hand_body_id
+                )
+            self._viewer.show(self._draw_markers, self._overlay(), float(self.scene.data.time))
         return None
+
+    @property
+    def viewer(self) -> HumanViewer | None:
+        """The window of ``render_mode="human"`` once the first render opened it, else None."""
+        return self._viewer
+
+    def _overlay(self) -> list[tuple[str, str]]:
+        """The viewer's status lines: mode, task, time, each guide's p, error, hand force."""
+        p = self.controller.probabilities
+        return [
+            ("mode", self.assistance), ("task", self._current_task),
+            ("time", f"{self.scene.data.time:.2f} s"),
+            *((f"p({name})", f"{p[i]:.2f}") for i, name in enumerate(self.guides.names)),
+            ("tracking error", f"{100.0 * self._measures[O_TRACKING]:.1f} cm"),
+            ("operator force", f"{np.linalg.norm(self._force):.1f} N"),
+        ]  # fmt: skip
 
     def close(self) -> None:
         if self._renderer is not None:

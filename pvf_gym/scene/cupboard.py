@@ -73,10 +73,44 @@ def _compile_with_gravity_compensation(path: Path) -> mujoco.MjModel:
         if limit > 0.0:
             joint.actfrclimited = mujoco.mjtLimited.mjLIMITED_TRUE
             joint.actfrcrange = [-limit, limit]
+    _add_hand(spec)
     try:
         return spec.compile()
     except ValueError as exc:
         raise ValueError(f"{path}: MuJoCo cannot compile it: {exc}") from exc
+
+
+HAND_BODY = "hand"
+"""Name of the operator's hand handle, a mocap body the loader adds to every scene."""
+HAND_GEOM_GROUP = 5
+"""Geom group of the hand's sphere: hidden by MuJoCo's default visual options (groups 0-2
+are shown), so ``rgb_array`` frames look as before; the human viewer switches it on."""
+HAND_RADIUS = 0.04
+"""The hand sphere's radius, m: wider than the flange and the gripper stem (2.5 cm), so a
+double-click on the wrist in the viewer hits the hand rather than the arm."""
+
+
+def _add_hand(spec: mujoco.MjSpec) -> None:
+    """Add the operator's hand: a mocap body with one massless, collision-free sphere.
+
+    A person in the viewer drags this body (double-click, Ctrl+right-drag); the viewer
+    moves a mocap body's pose directly (``mjv_applyPerturbPose``), with no spring on the
+    arm. The hand touches nothing (contype = conaffinity = 0) and carries no mass, and a
+    mocap body has no degree of freedom, so the arm's dynamics are those of the file
+    without it: the scene contract (every joint an arm joint) still holds. Named
+    :data:`HAND_BODY`, or ``operator_hand`` in a scene that already has a ``hand`` body
+    (a gripper of that name is common).
+    """
+    taken = {b.name for b in spec.bodies}
+    name = HAND_BODY if HAND_BODY not in taken else "operator_hand"
+    if name in taken:
+        raise ValueError("the scene has bodies named both 'hand' and 'operator_hand'; rename one")
+    body = spec.worldbody.add_body(name=name, mocap=True)
+    body.add_geom(
+        name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[HAND_RADIUS, 0.0, 0.0],
+        contype=0, conaffinity=0, group=HAND_GEOM_GROUP, mass=0.0,
+        rgba=[1.0, 0.75, 0.1, 0.55],
+    )  # fmt: skip
 
 
 def check_contract(model: mujoco.MjModel, path: Path) -> None:
@@ -177,6 +211,9 @@ class CupboardScene:
         self.wrist_site_id: int = self._id(mujoco.mjtObj.mjOBJ_SITE, "wrist")
         self.object_site_id: int = self._id(mujoco.mjtObj.mjOBJ_SITE, "object")
         self.wrist_body_id: int = int(m.site_bodyid[self.wrist_site_id])
+        self.hand_body_id: int = int(m.nbody - 1)
+        """The operator's hand handle (see :func:`_add_hand`), the last body of the model."""
+        self.hand_mocap_id: int = int(m.body_mocapid[self.hand_body_id])
         contact = self._id(mujoco.mjtObj.mjOBJ_SENSOR, "cupboard_contact")
         self.contact_sensor_adr: int = int(m.sensor_adr[contact])
         """Address in ``sensordata`` of the contact count (> 0 exactly when in collision)."""
@@ -223,6 +260,22 @@ class CupboardScene:
         if qvel is not None:
             d.qvel[self.dof_ids] = np.asarray(qvel, float)
         mujoco.mj_forward(m, d)
+        self.place_hand(d.site_xpos[self.wrist_site_id])
+
+    def place_hand(self, position: FloatArray) -> None:
+        """Put the operator's hand handle at ``position`` (m), e.g. on the wrist at reset.
+
+        The body's frame is recomputed at once (``mj_kinematics``, a few µs), so a viewer
+        synced before the next step shows the hand where it is.
+        """
+        self.data.mocap_pos[self.hand_mocap_id] = position
+        self.data.mocap_quat[self.hand_mocap_id] = (1.0, 0.0, 0.0, 0.0)
+        mujoco.mj_kinematics(self.model, self.data)
+
+    @property
+    def hand_position(self) -> FloatArray:
+        """World position of the operator's hand handle (view of ``mocap_pos``)."""
+        return self.data.mocap_pos[self.hand_mocap_id]
 
     def step1(self) -> None:
         """``mj_step1``: positions, velocities, contacts, ``qfrc_gravcomp`` and ``qfrc_bias``."""
