@@ -24,6 +24,7 @@ if ENV_ID not in registry:
     register(
         id=ENV_ID,
         entry_point="pvf_gym.envs.cupboard:CupboardEnv",
+        vector_entry_point="pvf_gym.envs.vector:CupboardVectorEnv",
         max_episode_steps=MAX_EPISODE_STEPS,
     )
 
