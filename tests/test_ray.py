@@ -89,18 +89,33 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> bytes:
     return (out / "episodes.csv").read_bytes()
 
 
-@pytest.mark.parametrize(
-    ("killed", "resumed"),
-    [(["--backend", "ray", "--workers", "2"], ["--workers", "1"]),
-     (["--workers", "1"], ["--backend", "ray", "--workers", "2"])],
-    ids=["ray-then-local", "local-then-ray"],
-)  # fmt: skip
-def test_a_run_killed_on_one_backend_resumes_on_the_other(
-    tmp_path: Path, ray_instance: Any, reference: bytes, killed: list[str], resumed: list[str]
+def test_a_ray_run_killed_part_way_resumes_on_the_local_backend(
+    tmp_path: Path, ray_instance: Any, reference: bytes
 ) -> None:
     out = tmp_path / "run"
-    kept = _kill_part_way([*RESUMED, *killed], out)
-    assert main([*RESUMED, *resumed, "--out", str(out)]) == 0
+    kept = _kill_part_way([*RESUMED, "--backend", "ray", "--workers", "2"], out)
+    assert main([*RESUMED, "--workers", "1", "--out", str(out)]) == 0
     after = (out / "episodes.csv").read_text().splitlines()[1:]
     assert set(kept) <= set(after), "finished rows must survive unchanged"
     assert (out / "episodes.csv").read_bytes() == reference
+
+
+def test_a_local_run_cut_part_way_resumes_on_ray(
+    tmp_path: Path, ray_instance: Any, reference: bytes
+) -> None:
+    """What a kill -9 leaves of a local run (tests/test_benchmark.py): rows and a torn line."""
+    out = tmp_path / "run"
+    out.mkdir()
+    lines = reference.splitlines(keepends=True)
+    (out / "episodes.csv").write_bytes(b"".join(lines[:6]) + lines[6][:7])
+    assert main([*RESUMED, "--backend", "ray", "--workers", "2", "--out", str(out)]) == 0
+    assert (out / "episodes.csv").read_bytes() == reference
+
+
+def test_a_sweep_on_ray_writes_the_local_sweep_bytes(tmp_path: Path, ray_instance: Any) -> None:
+    sweep = ["sweep", "--param", "k=300,1500", "--operators", "population", "--users", "1",
+             "--episodes", "1", "--modes", "multi", "--no-progress"]  # fmt: skip
+    assert main([*sweep, "--workers", "1", "--out", str(tmp_path / "local")]) == 0
+    assert main([*sweep, "--backend", "ray", "--out", str(tmp_path / "ray")]) == 0
+    for name in ("sweep.csv", "points/000_k=300/episodes.csv", "points/001_k=1500/episodes.csv"):
+        assert (tmp_path / "local" / name).read_bytes() == (tmp_path / "ray" / name).read_bytes()
