@@ -153,8 +153,10 @@ class TrainConfig:
             raise ValueError(f"unknown algo {self.algo!r}; valid: {ALGOS}")
         if self.assistance not in ASSISTANCE_MODES:
             raise ValueError(f"unknown assistance {self.assistance!r}; valid: {ASSISTANCE_MODES}")
-        if self.vec_env not in ("subproc", "dummy"):
-            raise ValueError(f"unknown vec_env {self.vec_env!r}; valid: subproc, dummy")
+        if self.vec_env not in ("subproc", "dummy", "native"):
+            raise ValueError(f"unknown vec_env {self.vec_env!r}; valid: subproc, dummy, native")
+        if self.vec_env == "native" and self.modes:
+            raise ValueError("vec_env 'native' steps bare envs; --modes needs subproc or dummy")
         bad = [m for m in self.final_eval_modes + self.modes if m not in ASSISTANCE_MODES]
         if bad:
             raise ValueError(f"unknown modes {bad}; valid: {ASSISTANCE_MODES}")
@@ -317,6 +319,11 @@ def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
         config.mode_weights,
     )
     fns = [factory] * n_envs
+    if kind == "native":
+        from agents.vector import native_vec_env
+
+        return VecMonitor(native_vec_env(n_envs, config.env_kwargs, config.max_episode_steps),
+                          info_keywords=("is_success",))  # fmt: skip
     venv = SubprocVecEnv(fns) if kind == "subproc" and n_envs > 1 else DummyVecEnv(fns)
     return VecMonitor(venv, info_keywords=("is_success",))
 

@@ -75,7 +75,11 @@ def add_parser(sub: Any) -> None:
         "--timesteps may raise the total)",
     )
     p.add_argument("--n-envs", type=int, default=2)
-    p.add_argument("--vec-env", choices=("subproc", "dummy"), default="subproc")
+    p.add_argument(
+        "--vec-env", choices=("subproc", "dummy", "native"), default="subproc",
+        help="subproc (default), dummy, or native: the batched compiled vector env "
+        "(pvf_gym.envs.vector; not with --modes)",
+    )  # fmt: skip
     p.add_argument(
         "--normalize",
         action=argparse.BooleanOptionalAction,

@@ -146,6 +146,13 @@ def _info_array(value: Any, n: int) -> np.ndarray:
     return np.full(n, None, dtype=object)
 
 
+def info_value(value: Any) -> Any:
+    """A batch element as the single env's info holds it: Python scalars, array copies."""
+    if isinstance(value, np.ndarray):
+        return value.copy()
+    return value.item() if isinstance(value, np.generic) else value
+
+
 class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDArray[Any]]):
     """N copies of ``Cupboard-v0`` stepped in one compiled, multi-threaded call.
 
@@ -402,19 +409,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     @staticmethod
     def _row(infos: dict[str, Any], i: int) -> dict[str, Any]:
         """Copy i's info as the single env's dict (values as the env gives them)."""
-        row = {}
-        for key, array in infos.items():
-            if key.startswith("_"):
-                continue
-            value = array[i]
-            row[key] = (
-                value.copy()
-                if isinstance(value, np.ndarray)
-                else value.item()
-                if isinstance(value, np.generic)
-                else value
-            )
-        return row
+        return {k: info_value(v[i]) for k, v in infos.items() if not k.startswith("_")}
 
     def _with_masks(self, infos: dict[str, Any]) -> dict[str, Any]:
         out: dict[str, Any] = {}

@@ -1,0 +1,100 @@
+"""An SB3 ``VecEnv`` over the native batched vector env, for ``pvf train --vec-env native``.
+
+:class:`~pvf_gym.envs.vector.CupboardVectorEnv` steps all copies in one compiled,
+multi-threaded call in this process; SB3's ``SubprocVecEnv`` instead pays a pipe round trip
+per copy and step and one process per copy. SB3 expects what Gymnasium calls same-step
+autoreset: a finished copy is reset within the step, its last observation goes into
+``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]`` says whether the time
+limit ended it; so the vector env runs in ``AutoresetMode.SAME_STEP``.
+
+Only finished copies get their full info dict (with ``is_success``, the key SB3's
+``VecMonitor`` and callbacks read); the others get ``{}``: SB3's algorithms read infos
+only at episode ends, and building N dicts per step would cost more than the physics
+saves. The copies are plain ``CupboardEnv`` objects without per-copy wrappers, so a
+``--modes`` run (the ``HumanLimits`` wrapper) cannot use it.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from gymnasium.vector import AutoresetMode
+from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
+
+from pvf_gym.envs.vector import CupboardVectorEnv, info_value
+
+
+class NativeVecEnv(VecEnv):
+    """``num_envs`` copies of ``Cupboard-v0`` (``**env_kwargs``) as one SB3 ``VecEnv``."""
+
+    def __init__(
+        self, num_envs: int, env_kwargs: dict[str, Any], max_episode_steps: int | None
+    ) -> None:
+        self.venv = CupboardVectorEnv(
+            num_envs=num_envs, max_episode_steps=max_episode_steps,
+            autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs,
+        )  # fmt: skip
+        super().__init__(
+            num_envs, self.venv.single_observation_space, self.venv.single_action_space
+        )
+        self._actions = np.zeros((num_envs, 3), np.float32)
+
+    def reset(self) -> np.ndarray:
+        """Reset every copy with the seeds given to :meth:`seed` (then forgotten, as in SB3)."""
+        seeds = [s if s is None else int(s) for s in self._seeds]
+        options = self._options[0] if self._options and self._options[0] else None
+        obs, _ = self.venv.reset(seed=seeds, options=options)
+        self._reset_seeds()
+        self._reset_options()
+        return obs
+
+    def step_async(self, actions: np.ndarray) -> None:
+        self._actions = np.asarray(actions)
+
+    def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """One batched step; finished copies are already reset (same-step autoreset)."""
+        obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
+        dones = terminated | truncated
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            final = info["final_info"]
+            row = {k: info_value(v[i]) for k, v in final.items() if not k.startswith("_")}
+            row["is_success"] = bool(row["success"])
+            row["terminal_observation"] = info["final_obs"][i]
+            row["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+            infos[i] = row
+        return obs, rewards.astype(np.float32), dones, infos
+
+    def close(self) -> None:
+        self.venv.close()
+
+    def _copies(self, indices: VecEnvIndices) -> list[Any]:
+        return [self.venv.envs[i] for i in self._get_indices(indices)]
+
+    def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        return [getattr(env, attr_name) for env in self._copies(indices)]
+
+    def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        for env in self._copies(indices):
+            setattr(env, attr_name, value)
+
+    def env_method(
+        self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
+    ) -> list[Any]:
+        return [getattr(env, method_name)(*method_args, **kwargs) for env in self._copies(indices)]
+
+    def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
+        """No copy is wrapped: the batch steps the bare envs."""
+        return [False for _ in self._get_indices(indices)]
+
+    def get_images(self) -> Sequence[np.ndarray | None]:
+        return [None] * self.num_envs
+
+
+def native_vec_env(
+    num_envs: int, env_kwargs: dict[str, Any], max_episode_steps: int | None
+) -> NativeVecEnv:
+    """The training vector env of ``pvf train --vec-env native`` (see the module docstring)."""
+    return NativeVecEnv(num_envs, env_kwargs, max_episode_steps)
