@@ -3,9 +3,15 @@
 from __future__ import annotations
 
 import argparse
+import os
 from collections.abc import Sequence
 
-from pvf_gym.cli import benchmark, demo, demos, guides, operators, sweep, train
+# Rendering (``pvf demo --video``) needs an OpenGL backend chosen before mujoco is imported:
+# without a display MuJoCo's default, GLFW, cannot make a context, and EGL can.
+if not any(os.environ.get(v) for v in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")):
+    os.environ["MUJOCO_GL"] = "egl"
+
+from pvf_gym.cli import benchmark, demo, demos, guides, operators, sweep, train  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
