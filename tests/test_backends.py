@@ -45,3 +45,14 @@ def test_ray_calls_carry_up_to_8_episodes_and_at_least_8_calls_per_worker() -> N
     assert chunk_size(10_000, 2) == 8
     assert chunk_size(64, 2) == 4
     assert chunk_size(5, 2) == 1
+
+
+def test_train_on_ray_without_ray_is_one_line_saying_how_to_install(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)
+    with pytest.raises(SystemExit) as exc:
+        main(["train", "--algo", "ppo", "--backend", "ray", "--out", str(tmp_path / "grid")])
+    assert exc.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert len(err.splitlines()) == 1 and 'pip install -e ".[ray]"' in err

@@ -6,6 +6,7 @@ seconds, so every test here that runs on Ray shares it.
 
 from __future__ import annotations
 
+import json
 import os
 import signal
 import subprocess
@@ -119,3 +120,21 @@ def test_a_sweep_on_ray_writes_the_local_sweep_bytes(tmp_path: Path, ray_instanc
     assert main([*sweep, "--backend", "ray", "--out", str(tmp_path / "ray")]) == 0
     for name in ("sweep.csv", "points/000_k=300/episodes.csv", "points/001_k=1500/episodes.csv"):
         assert (tmp_path / "local" / name).read_bytes() == (tmp_path / "ray" / name).read_bytes()
+
+
+def test_train_on_ray_writes_one_run_folder_per_seed_as_a_local_run(
+    tmp_path: Path, ray_instance: Any
+) -> None:
+    tiny = ["train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "1", "--vec-env", "dummy",
+            "--hparam", "n_steps=64", "--hparam", "batch_size=64", "--hparam", "n_epochs=1",
+            "--max-episode-steps", "50", "--eval-freq", "100000", "--final-eval-episodes", "1",
+            "--final-eval-modes", "multi", "--no-progress"]  # fmt: skip
+    grid = tmp_path / "grid"
+    assert main([*tiny, "--backend", "ray", "--seeds", "0,1", "--out", str(grid)]) == 0
+    metas = {s: json.loads((grid / f"ppo_seed{s}" / "model.json").read_text()) for s in (0, 1)}
+    assert [metas[s]["config"]["seed"] for s in (0, 1)] == [0, 1]
+    assert all(m["timesteps"] == 128 for m in metas.values())
+    local = tmp_path / "local"
+    assert main([*tiny, "--seed", "1", "--out", str(local)]) == 0
+    alone = json.loads((local / "model.json").read_text())
+    assert alone["evaluation"] == metas[1]["evaluation"], "a Ray task trains the same model"

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import ast
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -155,7 +156,24 @@ def add_parser(sub: Any) -> None:
         help="with --modes: episodes per task and mode at each learning-curve point",
     )  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument(
+        "--backend", choices=("local", "ray"), default="local",
+        help="ray: every --algos x --seeds run as a Ray task, each in OUT/<algo>_seed<seed> "
+        "(agents.distributed); local (default): one run, or that grid one after another",
+    )  # fmt: skip
+    p.add_argument("--ray-address", default=None, metavar="auto|HOST:PORT",
+                   help="with --backend ray: the cluster to join (default: a local Ray instance)")  # fmt: skip
+    p.add_argument("--seeds", type=_int_list, default=[], help="a grid of runs: e.g. 0,1,2")
+    p.add_argument("--algos", type=_algo_list, default=[], help="a grid of runs: e.g. ppo,sac")
     p.set_defaults(func=run)
+
+
+def _algo_list(text: str) -> list[str]:
+    algos = [v for v in text.split(",") if v]
+    bad = [a for a in algos if a not in ("ppo", "sac")]
+    if bad or not algos:
+        raise argparse.ArgumentTypeError(f"unknown algos {bad or text!r}; valid: ppo, sac")
+    return algos
 
 
 def run(args: argparse.Namespace) -> int:
@@ -163,7 +181,15 @@ def run(args: argparse.Namespace) -> int:
     import json
 
     import pvf_gym
+    from agents.distributed import grid_requested, train_grid
     from agents.training import TrainConfig, resume, train
+
+    if grid_requested(args):
+        try:
+            return train_grid(args, run)
+        except ValueError as exc:
+            print(f"pvf train: {' '.join(str(exc).split())}", file=sys.stderr)
+            raise SystemExit(2) from exc
 
     if args.resume is None and args.algo is None:
         raise SystemExit("pvf train: --algo is required (or --resume DIR)")
