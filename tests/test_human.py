@@ -6,7 +6,6 @@ The real window is exercised by ``tests/test_gui.py`` under Xvfb.
 
 from __future__ import annotations
 
-import contextlib
 import os
 from collections.abc import Iterator
 from pathlib import Path
@@ -19,6 +18,7 @@ import mujoco
 import numpy as np
 import pytest
 from gymnasium.utils.env_checker import check_env as gym_check_env
+from standin_viewer import StandInHandle
 
 import pvf_gym
 from pvf_gym.envs import CupboardEnv
@@ -185,41 +185,6 @@ def test_paced_clock_reports_a_slow_machine() -> None:
 
 
 # ------------------------------------------------------------------ the viewer's guards
-class StandInHandle:
-    """What HumanViewer uses of MuJoCo's viewer handle; ``sync`` acts as MuJoCo's does."""
-
-    def __init__(self, model: mujoco.MjModel, data: mujoco.MjData, **kwargs: Any) -> None:
-        self.model, self.data, self.kwargs = model, data, kwargs
-        self.perturb = mujoco.MjvPerturb()
-        self.cam = mujoco.MjvCamera()
-        self.opt = mujoco.MjvOption()
-        self.user_scn = mujoco.MjvScene(model, 1000)
-        self.viewport = mujoco.MjrRect(0, 0, 640, 480)
-        self.texts: list[Any] = []
-        self.running = True
-        self.synced = 0
-
-    @contextlib.contextmanager
-    def lock(self) -> Iterator[None]:
-        yield
-
-    def sync(self) -> None:
-        """Zero xfrc_applied, then the mouse spring on the selected body, as Simulate::Sync."""
-        self.synced += 1
-        self.data.xfrc_applied[:] = 0.0
-        if self.perturb.active:
-            self.data.xfrc_applied[self.perturb.select, :3] = (5.0, 0.0, 0.0)
-
-    def set_texts(self, texts: Any) -> None:
-        self.texts.append(texts)
-
-    def is_running(self) -> bool:
-        return self.running
-
-    def close(self) -> None:
-        self.running = False
-
-
 @pytest.fixture
 def stand_in() -> Iterator[tuple[HumanViewer, StandInHandle, CupboardScene]]:
     scene = CupboardScene()
@@ -248,8 +213,12 @@ def test_viewer_cancels_the_mouse_spring_and_keeps_the_hand_selected(stand_in: A
     viewer.show(None, [("mode", "none")], 0.0, pace=False)
     assert handle.perturb.select == scene.hand_body_id
     np.testing.assert_array_equal(handle.perturb.refpos, scene.data.xpos[scene.hand_body_id])
-    # Whatever the viewer wrote into xfrc_applied during sync is gone before any step.
     assert handle.synced == 1 and not scene.data.xfrc_applied.any()
+    # A double-click handled inside the same sync re-selects the link and MuJoCo writes its
+    # spring into xfrc_applied: gone again before any step.
+    handle.on_sync = lambda h: setattr(h.perturb, "select", link)
+    viewer.show(None, [("mode", "none")], 0.0, pace=False)
+    assert handle.synced == 2 and not scene.data.xfrc_applied.any()
 
 
 def test_viewer_overlay_lists_the_status_and_the_real_time_factor(stand_in: Any) -> None:

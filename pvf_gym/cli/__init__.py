@@ -27,8 +27,10 @@ def build_parser() -> argparse.ArgumentParser:
     operators.add_parser(sub)
     sweep.add_parser(sub)
     train.add_parser(sub)
-    from pvf_gym.cli import stability
+    from pvf_gym.cli import compare, play, stability
 
+    compare.add_parser(sub)
+    play.add_parser(sub)
     stability.add_parser(sub)
     return parser
 

@@ -309,6 +309,10 @@ class HumanViewer:
         """Large text at the top of the window: the task, a countdown, what to press."""
         self._listeners: list[Callable[[int], None]] = []
         self._last_text = -np.inf
+        self._last: tuple[Callable[[mujoco.MjvScene], None] | None, list[tuple[str, str]]] = (
+            None,
+            [],
+        )
         before = set(threading.enumerate())
         self._handle = launch(
             model, data, key_callback=self._on_key, show_left_ui=False, show_right_ui=False
@@ -382,6 +386,7 @@ class HumanViewer:
         """
         if not self.is_running:
             return
+        self._last = (draw, list(status))
         handle = self._handle
         with handle.lock():
             handle.user_scn.ngeom = 0
@@ -395,7 +400,7 @@ class HumanViewer:
         now = time.perf_counter()
         if now - self._last_text >= TEXT_INTERVAL:
             self._last_text = now
-            self._set_texts(list(status))
+            self._set_texts(list(self._last[1]))
         if self.realtime if pace is None else pace:
             self.clock.wait(sim_time)
 
@@ -421,9 +426,9 @@ class HumanViewer:
     def shadows(self) -> bool:
         """Shadows and reflections on (MuJoCo's default)?
 
-        Off, a software renderer (Xvfb's llvmpipe) draws a frame of the scene with its guide
-        markers in about a sixth less time; frames here took 1.5 s with them, 1.25 s
-        without, on a loaded 2-core machine. A GPU needs neither.
+        Off, a software renderer (Xvfb's llvmpipe) draws a frame of the scene and its guide
+        markers in less than half the time: 0.16 s instead of 0.38 s here (2 shared cores,
+        1280x1024 screen). A GPU needs neither.
         """
         return bool(self._handle.user_scn.flags[mujoco.mjtRndFlag.mjRND_SHADOW])
 
@@ -447,24 +452,20 @@ class HumanViewer:
             texts.append((int(font.mjFONT_BIG), int(grid.mjGRID_TOP), self.message, ""))
         self._texts.push(texts)
 
-    def idle(
-        self,
-        seconds: float,
-        draw: Callable[[mujoco.MjvScene], None] | None,
-        status: Iterable[tuple[str, str]],
-        until: Callable[[], bool] | None = None,
-    ) -> bool:
+    def idle(self, seconds: float, until: Callable[[], bool] | None = None) -> bool:
         """Keep the window live for ``seconds`` without stepping (a countdown, a pause).
 
-        Returns early, True, when ``until()`` becomes true; False when the time is up or
-        the window closed. The next :meth:`show` then re-anchors the pacing, since the
-        simulated clock stood still meanwhile.
+        Draws what the last :meth:`show` drew, with its status, and :attr:`message` as it
+        is now. Returns early, True, when ``until()`` becomes true; False when the time is
+        up or the window closed. The pacing restarts afterwards, since the simulated clock
+        stood still meanwhile.
         """
-        lines = list(status)
+        draw, lines = self._last
         end = time.perf_counter() + seconds
         while self.is_running and time.perf_counter() < end:
             if until is not None and until():
                 self._last_text = -np.inf
+                self.clock.restart(float(self.data.time))
                 return True
             self.show(draw, lines, float(self.data.time), pace=False)
             time.sleep(0.02)

@@ -299,8 +299,13 @@ def save_demos(
     dt: float,
     tasks: list[str] | None = None,
     meta: dict[str, Any] | None = None,
+    extra: dict[str, Any] | None = None,
 ) -> Path:
-    """Write a versioned NPZ demo set atomically (format in the module docstring)."""
+    """Write a versioned NPZ demo set atomically (format in the module docstring).
+
+    ``extra`` arrays are stored beside the set's own under their names (``pvf play`` keeps
+    a trial's forces there); :func:`load_demos` reads the set and ignores them.
+    """
     path = Path(path)
     if path.suffix != ".npz":
         raise ValueError(f"demo set files must end in .npz, got {path}")
@@ -321,6 +326,10 @@ def save_demos(
     }
     if tasks is not None:
         arrays["tasks"] = np.array(tasks, dtype=np.str_)
+    clash = sorted(set(extra or {}) & {*arrays, "tasks"})
+    if clash:
+        raise ValueError(f"{path}: extra arrays {clash} would replace the demo set's own")
+    arrays.update({k: np.asarray(v) for k, v in (extra or {}).items()})
     _atomic_savez(path, **arrays)
     return path
 
