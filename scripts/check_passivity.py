@@ -7,7 +7,7 @@ For each start (joint noise of 0.01 or 0.05 rad at reset, or a joint-speed kick 
 when ‖q̇‖ first falls below 1e-3 rad/s, then measures how far the wrist moves over the next
 10 s, and the largest rise of the storage H + T (``info["energy"] + info["tank_energy"]``,
 T = 0 without the tank) between two env steps. It prints the worst of each over all starts,
-next to the issue's targets for "none" (at rest within 5 s, < 1 mm afterwards);
+next to the targets for "none" (at rest within 5 s, < 1 mm afterwards);
 ``tests/test_passivity.py`` asserts those on the same 100 starts. In "multi" the carts keep
 gliding along their rails and, without the tank, the weights' D of eq. (14) can raise H.
 """

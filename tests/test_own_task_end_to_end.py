@@ -1,4 +1,4 @@
-"""The issue's case end to end: 18 CSV demos of 3 reaches -> named guides -> env -> benchmark."""
+"""A user's own task end to end: 18 CSV demos of 3 reaches -> named guides -> env -> benchmark."""
 
 from __future__ import annotations
 

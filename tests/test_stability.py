@@ -1,4 +1,4 @@
-"""Issue 6: the stability analysis of Section V checked numerically in the simulator.
+"""The stability analysis of Section V checked numerically in the simulator.
 
 The controller is passive: its storage H = V of eq. (12) + the orientation and posture
 springs' potentials is the function to watch, plus the tank's energy T when the tank is on.

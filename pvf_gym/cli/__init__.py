@@ -11,7 +11,9 @@ from collections.abc import Sequence
 if not any(os.environ.get(v) for v in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY")):
     os.environ["MUJOCO_GL"] = "egl"
 
+from pvf_gym import __version__  # noqa: E402
 from pvf_gym.cli import benchmark, demo, demos, guides, operators, sweep, train  # noqa: E402
+from pvf_gym.cli.help_text import show_defaults  # noqa: E402
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -19,6 +21,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="pvf", description="Parallel guiding virtual fixtures: simulation benchmark."
     )
+    parser.add_argument("--version", action="version", version=f"pvf {__version__}")
     sub = parser.add_subparsers(dest="command", required=True, metavar="COMMAND")
     benchmark.add_parser(sub)
     demo.add_parser(sub)
@@ -32,6 +35,7 @@ def build_parser() -> argparse.ArgumentParser:
     compare.add_parser(sub)
     play.add_parser(sub)
     stability.add_parser(sub)
+    show_defaults(parser)
     return parser
 
 

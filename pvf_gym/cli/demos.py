@@ -8,6 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from pvf_gym.guides import save_csv_folder, save_demos
+from pvf_gym.text import count
 
 
 def add_parser(sub: Any) -> None:
@@ -52,7 +53,8 @@ def record(args: argparse.Namespace) -> int:
             if k == task
         ]
         print(
-            f"{task:>6}: {len(lengths)} demos, {min(lengths):.2f}-{max(lengths):.2f} s at {1 / demos.dt:.0f} Hz"
+            f"{task:>6}: {count(len(lengths), 'demo')}, {min(lengths):.2f}-{max(lengths):.2f} s "
+            f"at {1 / demos.dt:.0f} Hz"
         )
     print(f"demo set: {path}")
     if args.csv is not None:

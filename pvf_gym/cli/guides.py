@@ -13,6 +13,8 @@ from typing import TYPE_CHECKING, Any, NoReturn
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.text import count
+
 if TYPE_CHECKING:  # the guides package is imported only when a command runs: fast `pvf -h`
     from pvf_gym.guides.demos import DemoSet
 
@@ -203,7 +205,8 @@ def learn_command(args: argparse.Namespace) -> int:
 
     diag = library.metadata["diagnostics"]
     print(
-        f"{len(demos)} demos from {args.source} → {len(library)} guides {library.names} in {seconds:.2f} s"
+        f"{count(len(demos), 'demo')} from {args.source} → {count(len(library), 'guide')} "
+        f"{library.names} in {seconds:.2f} s"
     )
     if demos.tasks is not None:
         print(
@@ -213,14 +216,15 @@ def learn_command(args: argparse.Namespace) -> int:
         rmse = g["loo_rmse_mm_chosen"]
         rmse_text = "n/a (single demo)" if rmse is None else f"{rmse:.2f} mm"
         print(
-            f"  cluster {c}, guide '{name}': {len(g['demos'])} demos, K = {g['n_components']}, leave-one-demo-out RMSE {rmse_text}"
+            f"  cluster {c}, guide '{name}': {count(len(g['demos']), 'demo')}, "
+            f"K = {g['n_components']}, leave-one-demo-out RMSE {rmse_text}"
         )
         members = ", ".join(_member(demos, j) for j in g["demos"])
         print(f"    {'' if demos.files is not None else 'demos '}{members}")
     if note is not None:
         print(note)
     print(
-        f"GMR µ, J, Σ for all {len(library)} guides: {_gmr_microseconds(library):.1f} µs per call"
+        f"GMR µ, J, Σ for {count(len(library), 'guide')}: {_gmr_microseconds(library):.1f} µs per call"
     )
     figure = args.figure if args.figure is not None else path.with_suffix(".png")
     print(

@@ -21,6 +21,8 @@ from typing import Any, NoReturn
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.text import count
+
 _PROG = "pvf guides add"
 UNITS = ("m", "cm", "mm")
 """``--units`` choices, the keys of :data:`pvf_gym.guides.demos.UNITS_PER_METRE`."""
@@ -155,8 +157,12 @@ def add_command(args: argparse.Namespace) -> int:
     except ValueError as exc:
         _usage_error(str(exc))
     seconds = time.perf_counter() - start
-    before = "an empty library" if library is None else f"{args.library} ({len(library)} guides)"
-    print(f"{len(demos)} demos added to {before} in {seconds:.2f} s:")
+    before = (
+        "an empty library"
+        if library is None
+        else f"{args.library} ({count(len(library), 'guide')})"
+    )
+    print(f"{count(len(demos), 'demo')} added to {before} in {seconds:.2f} s:")
     for report, label in zip(reports, labels, strict=True):
         print(f"  {report.describe(label)}")
     if tasks is not None:
@@ -165,5 +171,5 @@ def add_command(args: argparse.Namespace) -> int:
             f"purity of the assignments against the demo sets' tasks: {100 * cluster_purity(guide_of, tasks):.0f} %"
         )
     path = grown.save(out)
-    print(f"library: {path} ({len(grown)} guides: {', '.join(grown.names)})")
+    print(f"library: {path} ({count(len(grown), 'guide')}: {', '.join(grown.names)})")
     return 0

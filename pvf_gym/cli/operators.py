@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
@@ -11,6 +13,7 @@ import numpy as np
 
 from pvf_gym.benchmark.design import OperatorSpec, make_design
 from pvf_gym.control import ASSISTANCE_MODES
+from pvf_gym.text import count
 
 
 def add_parser(sub: Any) -> None:
@@ -22,8 +25,9 @@ def add_parser(sub: Any) -> None:
     )
     ev.add_argument("--episodes", type=int, default=3, help="episodes per operator, task and mode")
     ev.add_argument("--users", type=int, default=4, help="scripted population members to include")
-    ev.add_argument("--seed", type=int, default=0)
-    ev.add_argument("--workers", type=int, default=os.cpu_count() or 1)
+    ev.add_argument("--seed", type=int, default=0, help="seed of the population and the episodes")
+    ev.add_argument("--workers", type=int, default=os.cpu_count() or 1,
+                    help=f"worker processes (default: one per CPU, {os.cpu_count() or 1} here)")  # fmt: skip
     ev.add_argument(
         "--out", type=Path, default=Path("runs/operators-eval"), help="folder for episodes.csv"
     )
@@ -50,7 +54,9 @@ def evaluate(args: argparse.Namespace) -> int:
     from pvf_gym.benchmark.runner import check_env, run_design
 
     if args.episodes < 1 or args.users < 0 or args.workers < 1:
-        raise SystemExit("pvf operators eval: --episodes and --workers must be >= 1, --users >= 0")
+        print("pvf operators eval: --episodes and --workers must be >= 1, --users >= 0 (got "
+              f"{args.episodes}, {args.workers}, {args.users})", file=sys.stderr)  # fmt: skip
+        return 2
     specs = all_operators(args.users, args.seed)
     tasks = check_env({}, ASSISTANCE_MODES[0])
     design = make_design(specs, tasks, ASSISTANCE_MODES, args.episodes, args.seed)
@@ -58,18 +64,37 @@ def evaluate(args: argparse.Namespace) -> int:
         print(f"stopped; rerun to resume ({args.out / 'episodes.csv'})")
         return 130
     rows = read_episodes(args.out / "episodes.csv")
-    print(
-        f"{'operator':<14} {'mode':<7} {'success':>8} {'time [s]':>9} {'error [cm]':>11} {'collisions':>11}"
-    )
-    for spec in specs:
-        for mode in ASSISTANCE_MODES:
-            sel = [r for r in rows if r["user"] == spec.name and r["mode"] == mode]
-            print(
-                f"{spec.name:<14} {mode:<7} {100 * np.mean([r['success'] for r in sel]):>7.0f}% "
-                f"{np.mean([r['time_s'] for r in sel]):>9.2f} {np.mean([r['tracking_error_cm'] for r in sel]):>11.2f} "
-                f"{np.mean([r['n_collisions'] for r in sel]):>11.2f}"
-            )
-    print(
-        f"{len(tasks)} tasks × {args.episodes} episodes per row; episodes in {args.out / 'episodes.csv'}"
-    )
+    names = [spec.name for spec in specs]
+    print("\n".join(table_lines(rows, names, len(tasks), args.episodes)))
+    print(f"episodes in {args.out / 'episodes.csv'}")
     return 0
+
+
+def table_lines(
+    rows: Sequence[dict[str, Any]], operators: Sequence[str], n_tasks: int, episodes: int
+) -> list[str]:
+    """The sanity table: per operator and mode, success, time, error and collisions per trial.
+
+    ``rows`` are ``episodes.csv`` rows; each cell is the mean over the ``n_tasks`` ×
+    ``episodes`` trials of that operator and mode.
+    """
+    lines = [
+        f"{'operator':<14} {'mode':<7} {'success':>8} {'time [s]':>9} {'error [cm]':>11} "
+        f"{'collisions / trial':>19}"
+    ]
+    for name in operators:
+        for mode in ASSISTANCE_MODES:
+            sel = [r for r in rows if r["user"] == name and r["mode"] == mode]
+            success = 100 * np.mean([r["success"] for r in sel])
+            time_s = np.mean([r["time_s"] for r in sel])
+            error = np.mean([r["tracking_error_cm"] for r in sel])
+            collisions = np.mean([r["n_collisions"] for r in sel])
+            lines.append(
+                f"{name:<14} {mode:<7} {success:>7.0f}% {time_s:>9.2f} {error:>11.2f} "
+                f"{collisions:>19.2f}"
+            )
+    trials = count(n_tasks * episodes, "trial")
+    lines.append(
+        f"each row: the mean over {count(n_tasks, 'task')} × {count(episodes, 'episode')} = {trials}"
+    )
+    return lines

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import sys
 import time
 from collections.abc import Iterable
 from pathlib import Path
@@ -38,24 +39,30 @@ def add_parser(sub: Any) -> None:
     """Register the ``stability`` subcommand."""
     p = sub.add_parser(
         "stability",
-        help="Lyapunov, condition (20) and basin-of-attraction trials (issue 6)",
+        help="Lyapunov, condition (20) and basin-of-attraction trials (Section V)",
         description="Free-motion trials in 'multi' mode with zero operator force at the "
-        "500 Hz control rate; writes stability.json, basin.png, lyapunov.png, sweeps.png.",
+        "500 Hz control rate; writes stability.json, basin.png and lyapunov.png, and "
+        "sweeps.png when --kb-sweep or --frozen-sweep asks for a sweep.",
     )
     p.add_argument("--trials", type=_positive_int, default=200, help="number of trials")
-    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--seed", type=int, default=0, help="seed of the start states")
     p.add_argument("--seconds", type=_positive_float, default=3.0, help="simulated s per trial")
-    p.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1)
+    p.add_argument("--workers", type=_positive_int, default=os.cpu_count() or 1,
+                   help=f"worker processes (default: one per CPU, {os.cpu_count() or 1} here)")  # fmt: skip
     p.add_argument("--out", type=Path, default=Path("runs/stability"), help="output folder")
     p.add_argument("--k", type=_positive_float, default=700.0, help="guide stiffness N/m")
     p.add_argument("--b", type=_positive_float, default=50.0, help="guide damping N s/m")
     p.add_argument("--guides", default=None, help="env guides kwarg (default: shipped)")
-    p.add_argument("--qvel", type=float, default=0.1, help="initial joint speeds ±rad/s")
+    p.add_argument("--qvel", type=float, default=0.1,
+                   help="initial joint speeds, drawn in ±QVEL rad/s; at most the arm's lowest "
+                   "joint speed limit")  # fmt: skip
     p.add_argument("--traces", type=int, default=6, help="trials whose V(t) is plotted")
     p.add_argument("--kb-sweep", type=_floats, default=None, metavar="B1,B2,...",
-                   help="damping values b for the k/b sweep (k fixed), e.g. 200,100,50,20,10,5,2")  # fmt: skip
+                   help="damping values b for a k/b sweep (k fixed), e.g. 200,100,50,20,10,5,2; "
+                   "writes sweeps.png")  # fmt: skip
     p.add_argument("--frozen-sweep", action="store_true",
-                   help="also compare frozen (Section V.A) with moving (V.C) mechanisms")  # fmt: skip
+                   help="also compare frozen (Section V.A) with moving (V.C) mechanisms; "
+                   "writes sweeps.png")  # fmt: skip
     p.add_argument("--sweep-trials", type=_positive_int, default=40, help="trials per sweep point")
     p.add_argument("--storage", choices=("paper", "full"), default="full",
                    help="storage the top-level summary reports: 'paper' = V of eq. (12), "
@@ -71,7 +78,17 @@ def run(args: argparse.Namespace) -> int:
     """Run the trials and sweeps, print the summary and the files written."""
     from tqdm import tqdm
 
+    from pvf_gym.scene import CupboardScene
+    from pvf_gym.scene.limits import joint_speed_limits
     from pvf_gym.stability import StabilityRun, run_stability
+    from pvf_gym.stability.text import summary_lines
+
+    limits = joint_speed_limits(CupboardScene())
+    highest = float("inf") if limits is None else float(limits.min())
+    if not 0.0 <= args.qvel <= highest:
+        print(f"pvf stability: --qvel {args.qvel:g}: must be between 0 and {highest:.3g} rad/s, "
+              "the arm's lowest joint speed limit", file=sys.stderr)  # fmt: skip
+        return 2
 
     def progress(it: Iterable[Any], total: int, label: str) -> Iterable[Any]:
         return tqdm(it, total=total, desc=label, unit="trial")
@@ -86,19 +103,8 @@ def run(args: argparse.Namespace) -> int:
     t0 = time.perf_counter()
     res = run_stability(cfg, args.out, progress)
     wall = time.perf_counter() - t0
-    print(f"{res['trials']} trials of {args.seconds:g} s on {args.workers} workers: {wall:.1f} s")
-    print(f"converged: {res['converged']}")
-    mech = "fixed" if args.frozen else "moving"
-    tank = "with" if args.energy_tank else "without"
-    print(f"{mech} mechanisms, {tank} the energy tank; storages checked (each + T):")
-    for name, c in res["candidates"].items():
-        mark = "*" if name == res["storage"] else " "
-        print(f" {mark}{name:<6} trials with a rise beyond tolerance: {c['lyapunov_violations']:>4}"
-              f"  rising steps {c['violating_steps']:>6} (without D > 0: "
-              f"{c['rises_without_positive_D']}, beyond D: {c['rises_beyond_D']})"
-              f"  max dS {c['max_dV']:.3g} J")  # fmt: skip
-    print(f"condition (20) fraction: {res['condition20_fraction']}; eq. (25) agreement: "
-          f"{res['eq25_agreement']}; max integration residual ratio: "
-          f"{res['max_integration_residual_ratio']:.3g}; mean work {res['mean_work']}")  # fmt: skip
-    print(f"files: {args.out / 'stability.json'} and figures in {args.out}")
+    lines = summary_lines(res, args.seconds, args.workers, wall, args.frozen, args.energy_tank)
+    print("\n".join(lines))
+    figures = ["basin.png", "lyapunov.png"] + (["sweeps.png"] if res["sweeps"] else [])
+    print(f"files in {args.out}: stability.json, {', '.join(figures)}")
     return 0

@@ -324,7 +324,7 @@ def run_trials(
 def summarize(
     trials: Sequence[dict[str, Any]], names: Sequence[str], storage: str = "full"
 ) -> dict[str, Any]:
-    """The issue's summary keys for the chosen ``storage``, plus the same for every candidate.
+    """The top-level keys of ``stability.json`` for the chosen ``storage``, and every candidate's.
 
     ``storage`` ("paper" = V of eq. 12, "full" = H; each plus the tank's T) picks which
     candidate the top-level ``lyapunov_violations``, ``max_dV`` and the D counts describe;

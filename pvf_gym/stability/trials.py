@@ -14,7 +14,8 @@ FloatArray = NDArray[np.float64]
 FORMAT_VERSION = 2
 """2: the candidates are the storages "paper" and "full" (each plus the tank's energy)."""
 CONVERGED_P = 0.99
-"""A trial converged to guide i when its final p_i exceeds this (the issue's threshold)."""
+"""A trial converged to guide i when its final p_i exceeds this: the weight of the other guides
+is then below 1 %, so the arm rests where guide i alone holds it."""
 P_SATURATED = 1e-6
 """Steps with p_1 p_2 below this are skipped by the condition-(20) and eq.-(25) checks."""
 ABS_TOLERANCE = 1e-9
