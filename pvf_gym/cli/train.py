@@ -7,8 +7,9 @@
     pvf train --algo ppo --modes none,single,multi --pretrain-episodes 60 \
         --critic-warmup-steps 20000 --out runs/ppo  # first imitate the route teacher
 
-The options beyond the issue's five (envs, normalisation, episode length, network,
-hyperparameters, env reward kwargs) have defaults; every value used, defaulted or not,
+The options beyond --algo, --assistance, --timesteps, --seed and --out (envs, normalisation,
+episode length, network, hyperparameters, env reward kwargs) have defaults, shown by
+``pvf train --help``; every value used, defaulted or not,
 is written into ``model.json`` as one explicit command line.
 """
 
