@@ -1,6 +1,7 @@
 """PPO training speed on ``pvf_gym/Cupboard-v0`` beside Gymnasium's ``Pusher-v5``, one run.
 
     .venv/bin/python scripts/bench_train.py [--timesteps 8192] [--n-envs 2] [--vec-env dummy]
+    .venv/bin/python scripts/bench_train.py --vec-env native   # Cupboard native, Pusher subproc
 
 Both envs are trained by the same PPO (same hyperparameters and network as ``pvf train
 --algo ppo``'s defaults, VecNormalize, the same number and kind of vectorised envs, one
@@ -10,7 +11,10 @@ wall time of ``model.learn``, rollouts plus updates) and Cupboard/Pusher (target
 Pusher-v5 is a 7-DoF MuJoCo arm too, with plain position actuators and no controller;
 Cupboard-v0 runs the paper's controller at each of its 10 physics steps per env step.
 Gymnasium's MuJoCo envs import ``imageio`` (the ``gymnasium[mujoco]`` extra), which the
-``rl`` extra does not pull in: ``pip install imageio`` first.
+``rl`` extra does not pull in: ``pip install imageio`` first. With ``--vec-env native``
+Cupboard-v0 runs on the batched vector env (``agents.vector``, its copies on numba's
+threads, so numba's thread count is not pinned here) and Pusher-v5 on SB3's
+``SubprocVecEnv``, its fastest choice.
 """
 
 from __future__ import annotations
@@ -19,7 +23,7 @@ import argparse
 import os
 import time
 
-for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS", "NUMBA_NUM_THREADS"):
+for _var in ("OMP_NUM_THREADS", "OPENBLAS_NUM_THREADS", "MKL_NUM_THREADS"):
     os.environ.setdefault(_var, "1")
 
 import gymnasium as gym  # noqa: E402
@@ -47,7 +51,14 @@ def train_fps(env_id: str, timesteps: int, n_envs: int, vec_env: str, seed: int)
     )
 
     fns = [functools.partial(_make, env_id)] * n_envs
-    venv = SubprocVecEnv(fns) if vec_env == "subproc" else DummyVecEnv(fns)
+    if vec_env == "native" and env_id == pvf_gym.ENV_ID:
+        from agents.vector import native_vec_env
+
+        venv = native_vec_env(n_envs, {}, pvf_gym.MAX_EPISODE_STEPS)
+    elif vec_env in ("subproc", "native"):
+        venv = SubprocVecEnv(fns)
+    else:
+        venv = DummyVecEnv(fns)
     venv = VecNormalize(VecMonitor(venv), gamma=DEFAULT_HPARAMS["ppo"]["gamma"])
     model = PPO(
         "MlpPolicy",
@@ -69,7 +80,7 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--timesteps", type=int, default=8192, help="per env id and round")
     parser.add_argument("--n-envs", type=int, default=2)
-    parser.add_argument("--vec-env", choices=("subproc", "dummy"), default="subproc")
+    parser.add_argument("--vec-env", choices=("subproc", "dummy", "native"), default="subproc")
     parser.add_argument("--rounds", type=int, default=2)
     parser.add_argument("--seed", type=int, default=0)
     args = parser.parse_args()

@@ -307,6 +307,50 @@ def design_record(
     }  # fmt: skip
 
 
+def check_counts_and_modes(args: argparse.Namespace) -> tuple[str, ...]:
+    """``--episodes`` and ``--workers`` at least 1, and the ``--modes`` as a tuple."""
+    if args.episodes < 1:
+        raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
+    if args.workers is not None and args.workers < 1:
+        raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    return check_choices(
+        tuple(m.strip() for m in args.modes.split(",") if m.strip()), ASSISTANCE_MODES, "--modes"
+    )
+
+
+def run_with_progress(
+    jobs: Sequence[Any], specs: Sequence[OperatorSpec], args: argparse.Namespace
+) -> tuple[bool, float, int]:
+    """Run ``jobs`` on ``args.backend`` with a progress bar: (complete, seconds, episodes
+    already done before). A backend that cannot start is a usage error (exit status 2)."""
+    from tqdm import tqdm
+
+    from pvf_gym.benchmark.results import EpisodeFile
+    from pvf_gym.benchmark.runner import run_jobs
+
+    already = 0
+    for job in jobs:
+        if (job.out / "episodes.csv").exists():
+            existing = EpisodeFile(job.out / "episodes.csv")
+            already += len(existing.done() & {s.key for s in job.design})
+            existing.close()
+    total = sum(len(job.design) for job in jobs)
+    bar = tqdm(total=total, initial=already, unit="episode", desc=args.command,
+               disable=args.no_progress)  # fmt: skip
+    start = time.perf_counter()
+    try:
+        complete, _ = run_jobs(jobs, specs, args.workers, bar.update, args.backend,
+                               args.ray_address)  # fmt: skip
+    except BackendError as exc:
+        bar.close()
+        _usage_error(str(exc))
+    except ValueError as exc:
+        bar.close()
+        raise SystemExit(f"pvf {args.command}: {exc}") from exc
+    bar.close()
+    return complete, time.perf_counter() - start, already
+
+
 def _usage_error(message: str) -> NoReturn:
     """Print one line to stderr and exit with status 2, argparse's status for bad flags."""
     print(f"pvf benchmark: {message}", file=sys.stderr)
@@ -316,18 +360,10 @@ def _usage_error(message: str) -> NoReturn:
 def run(args: argparse.Namespace) -> int:
     """Validate everything, run (or resume) the design, write and print the reports."""
     from pvf_gym.benchmark.outputs import write_outputs
-    from pvf_gym.benchmark.runner import run_design, write_json
+    from pvf_gym.benchmark.runner import write_json
 
     try:
-        if args.episodes < 1:
-            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-        if args.workers is not None and args.workers < 1:
-            raise ValueError(f"--workers must be >= 1, got {args.workers}")
-        modes = check_choices(
-            tuple(m.strip() for m in args.modes.split(",") if m.strip()),
-            ASSISTANCE_MODES,
-            "--modes",
-        )
+        modes = check_counts_and_modes(args)
         specs = operator_specs(args.operators, args.users, args.seed)
         env_kwargs = parse_env_kwargs(args.env_kwarg)
         check_backend(args.backend, args.ray_address)
@@ -368,34 +404,9 @@ def run(args: argparse.Namespace) -> int:
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "design.json", design_record(args, specs, tasks, modes, env_kwargs, design))
 
-    from tqdm import tqdm
+    from pvf_gym.benchmark.runner import Job
 
-    from pvf_gym.benchmark.results import EpisodeFile
-
-    existing = EpisodeFile(out / "episodes.csv")
-    already = len(existing.done() & {s.key for s in design})
-    existing.close()
-    bar = tqdm(
-        total=len(design),
-        initial=already,
-        unit="episode",
-        desc="benchmark",
-        disable=args.no_progress,
-    )
-    start = time.perf_counter()
-    try:
-        complete = run_design(
-            out, design, specs, args.workers, env_kwargs=env_kwargs, on_episode=bar.update,
-            backend=args.backend, ray_address=args.ray_address,
-        )  # fmt: skip
-    except BackendError as exc:
-        bar.close()
-        _usage_error(str(exc))
-    except ValueError as exc:
-        bar.close()
-        raise SystemExit(f"pvf benchmark: {exc}") from exc
-    bar.close()
-    seconds = time.perf_counter() - start
+    complete, seconds, already = run_with_progress([Job(out, design, env_kwargs)], specs, args)
     if not complete:
         print(
             f"stopped: {out / 'episodes.csv'} keeps the finished episodes; rerun the same command to resume"

@@ -15,18 +15,17 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import json
-import time
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from pvf_gym.benchmark.backends import BackendError
 from pvf_gym.benchmark.design import check_choices, check_env_kwargs, make_design
 from pvf_gym.cli.benchmark import (
     _count,
     _usage_error,
     add_design_arguments,
     check_backend,
+    check_counts_and_modes,
     check_same_env_kwargs,
     design_record,
     operator_groups,
@@ -35,8 +34,8 @@ from pvf_gym.cli.benchmark import (
     parse_value,
     previous_design,
     resolve_by,
+    run_with_progress,
 )
-from pvf_gym.control import ASSISTANCE_MODES
 
 
 def add_parser(sub: Any) -> None:
@@ -87,7 +86,7 @@ def parse_params(tokens: Sequence[str], fixed: dict[str, Any]) -> dict[str, list
 def run(args: argparse.Namespace) -> int:
     """Validate every point, run all missing episodes, write each point's and the sweep's reports."""
     from pvf_gym.benchmark.outputs import write_outputs
-    from pvf_gym.benchmark.runner import Job, check_env, check_operators_on_env, run_jobs
+    from pvf_gym.benchmark.runner import Job, check_env, check_operators_on_env
     from pvf_gym.benchmark.sweep import (
         check_same_grid,
         grid_points,
@@ -99,14 +98,7 @@ def run(args: argparse.Namespace) -> int:
     from pvf_gym.files import write_json_atomic
 
     try:
-        if args.episodes < 1:
-            raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
-        if args.workers is not None and args.workers < 1:
-            raise ValueError(f"--workers must be >= 1, got {args.workers}")
-        modes = check_choices(
-            tuple(m.strip() for m in args.modes.split(",") if m.strip()), ASSISTANCE_MODES,
-            "--modes",
-        )  # fmt: skip
+        modes = check_counts_and_modes(args)
         specs = operator_specs(args.operators, args.users, args.seed)
         fixed = parse_env_kwargs(args.env_kwarg)
         params = parse_params(args.param, fixed)
@@ -154,31 +146,7 @@ def run(args: argparse.Namespace) -> int:
             design_record(args, specs, tasks, modes, job.env_kwargs, design),
         )
 
-    from tqdm import tqdm
-
-    from pvf_gym.benchmark.results import EpisodeFile
-
-    total = sum(len(job.design) for job in jobs)
-    already = 0
-    for job in jobs:
-        if (job.out / "episodes.csv").exists():
-            existing = EpisodeFile(job.out / "episodes.csv")
-            already += len(existing.done() & {s.key for s in job.design})
-            existing.close()
-    bar = tqdm(total=total, initial=already, unit="episode", desc="sweep", disable=args.no_progress)
-    start = time.perf_counter()
-    try:
-        complete, _ = run_jobs(
-            jobs, specs, args.workers, bar.update, args.backend, args.ray_address
-        )
-    except BackendError as exc:
-        bar.close()
-        _usage_error(str(exc))
-    except ValueError as exc:
-        bar.close()
-        raise SystemExit(f"pvf sweep: {exc}") from exc
-    bar.close()
-    seconds = time.perf_counter() - start
+    complete, seconds, already = run_with_progress(jobs, specs, args)
     if not complete:
         print(f"stopped: {out}/points/*/episodes.csv keep the finished episodes; "
               "rerun the same command to resume")  # fmt: skip
@@ -196,5 +164,6 @@ def run(args: argparse.Namespace) -> int:
         f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
     )
     print(write_sweep_outputs(out, record, title))
+    total = sum(len(job.design) for job in jobs)
     print(f"{total - already} episodes run in {seconds:.1f} s ({args.backend}); outputs in {out}/")
     return 0

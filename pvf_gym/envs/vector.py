@@ -43,6 +43,7 @@ from collections.abc import Sequence
 from typing import Any, NamedTuple
 
 import gymnasium as gym
+import numba
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
@@ -159,7 +160,8 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     ``num_envs`` copies, each built with ``**env_kwargs`` (any ``CupboardEnv`` keyword);
     ``max_episode_steps`` truncates as the registration's ``TimeLimit`` does;
     ``autoreset_mode`` is ``NEXT_STEP`` (default) or ``SAME_STEP`` (see the module
-    docstring for both).
+    docstring for both); ``num_threads`` caps numba's threads for the batch (default: all
+    of them, i.e. ``NUMBA_NUM_THREADS`` as it was when numba was imported, the cores).
     """
 
     def __init__(
@@ -167,6 +169,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         num_envs: int = 1,
         max_episode_steps: int | None = None,
         autoreset_mode: AutoresetMode | str = AutoresetMode.NEXT_STEP,
+        num_threads: int | None = None,
         **env_kwargs: Any,
     ) -> None:
         if int(num_envs) < 1:
@@ -178,6 +181,11 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             raise ValueError("the native vector env does not render; use render_mode=None")
         if max_episode_steps is not None and int(max_episode_steps) < 1:
             raise ValueError(f"max_episode_steps={max_episode_steps!r} must be >= 1")
+        if num_threads is not None and not 1 <= int(num_threads) <= numba.config.NUMBA_NUM_THREADS:
+            raise ValueError(
+                f"num_threads={num_threads!r} must be in [1, {numba.config.NUMBA_NUM_THREADS}]"
+            )
+        self.num_threads = None if num_threads is None else int(num_threads)
         self.num_envs = int(num_envs)
         self.envs = [CupboardEnv(**env_kwargs) for _ in range(self.num_envs)]
         first = self.envs[0]
@@ -291,12 +299,16 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         force = a * self._max_force
         effort = a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2]
 
+        threads = numba.get_num_threads()
+        if self.num_threads is not None:
+            numba.set_num_threads(self.num_threads)
         with self._catcher:
             step_batch(
                 self._batch, stepping.view(np.uint8), force, self._frame_skip, self._events,
                 self._collided, self._warnings, self._obs, self._ee, self._obj, self._assist,
                 self._probs, self._phases, self._scalars,
             )  # fmt: skip
+        numba.set_num_threads(threads)
         texts = self._catcher.take()
         s = self._scalars
         self._n_collisions[stepping] += self._events[stepping]
