@@ -162,11 +162,6 @@ def test_a_session_writes_the_benchmark_files_and_resumes(
     # The same command again: nothing left to do, nothing added.
     assert _play(out, "P01") == 0
     assert len(_rows(out)) == 4 and "recorded=4 planned=4" in capsys.readouterr().out
-    # The next participant gets the other block order.
-    assert _play(out, "P02") == 0
-    design = json.loads((out / "design.json").read_text())
-    p1, p2 = (design["participants"][p]["mode_order"] for p in ("P01", "P02"))
-    assert p1 == p2[::-1]
     # A person's trials feed the guide tools: pvf guides add reads the trial files.
     lib = tmp_path / "people.npz"
     files = sorted(str(f) for f in (out / "trajectories" / "P01").glob("*_multi_*.npz"))

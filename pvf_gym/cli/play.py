@@ -29,11 +29,7 @@ from numpy.typing import NDArray
 from pvf_gym.control import ASSISTANCE_MODES
 
 DEVICES = ("mouse", "keyboard")
-MODE_TEXT = {
-    "none": "no guides (gravity compensation only)",
-    "single": "the task's guide",
-    "multi": "all guides (the robot guesses your shelf)",
-}
+MODE_TEXT = {"none": "no guides", "single": "the task's guide", "multi": "all guides"}
 RESULT_SECONDS = 1.5
 
 
@@ -219,10 +215,12 @@ def run_block(args: argparse.Namespace, env: Any, trials: list[Any], block: int,
         viewer.reset_camera()
         if not trial.practice:
             k_recorded += 1
-        label = "practice" if trial.practice else f"trial {k_recorded}/{n_recorded}"
-        head = (f"Block {block + 1}/{n_blocks}: {MODE_TEXT[trial.mode]}. {label}: "
-                f"put the box on the {trial.task} shelf")  # fmt: skip
-        viewer.message = f"{head}.   Press Space to start."
+        viewer.extra_status = [
+            ("block", f"{block + 1}/{n_blocks}: {MODE_TEXT[trial.mode]}"),
+            ("trial", "practice" if trial.practice else f"{k_recorded}/{n_recorded}"),
+        ]
+        head = f"Put the box on the {trial.task} shelf"
+        viewer.message = f"{head}\nPress Space to start"
         fields = {"participant": trial.participant, "block": f"{block + 1}/{n_blocks}",
                   "mode": trial.mode, "task": trial.task, "episode": trial.episode,
                   "practice": int(trial.practice), "seed": trial.seed}  # fmt: skip
@@ -234,9 +232,9 @@ def run_block(args: argparse.Namespace, env: Any, trials: list[Any], block: int,
             return False
         counts = int(np.ceil(args.countdown))
         for n in range(counts, 0, -1):
-            viewer.message = f"{head}.   {n}"
+            viewer.message = f"{head}\n{n}"
             viewer.idle(args.countdown / counts)
-        viewer.message = f"{head}.   Go!"
+        viewer.message = f"{head}\nGo!"
         viewer.refresh_text()
         log("go", **fields)
         operator = _WhileOpen(make_operator(args.device, env), viewer)
@@ -253,7 +251,7 @@ def run_block(args: argparse.Namespace, env: Any, trials: list[Any], block: int,
             save_trajectory(trajectory_path(args.out, trial), trial, episode, row)
             results.append(trial.key, row)
         verdict = "placed" if row["success"] else "not placed"
-        viewer.message = f"{head}.   {verdict} in {row['time_s']:.1f} s"
+        viewer.message = f"{head}\n{verdict} in {row['time_s']:.1f} s"
         log("done", **fields, success=int(row["success"]), time_s=f"{row['time_s']:.2f}",
             tracking_error_cm=f"{row['tracking_error_cm']:.2f}", collided=int(row["collided"]),
             realtime_factor=f"{row['time_s'] / wall:.3f}")  # fmt: skip

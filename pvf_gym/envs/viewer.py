@@ -57,8 +57,9 @@ TEXT_INTERVAL = 0.1
 """Seconds between overlay text updates: ten a second read as live."""
 
 HELP = (
-    "drag the yellow hand: Ctrl+right-drag (vertical plane), Shift+Ctrl+right-drag "
-    "(horizontal); arrows / PgUp / PgDn with the keyboard operator"
+    "Ctrl+right-drag: the yellow hand up, down, sideways\n"
+    "Shift+Ctrl+right-drag: forward, back, sideways\n"
+    "keyboard operator: arrows, PgUp, PgDn"
 )
 
 
@@ -306,7 +307,10 @@ class HumanViewer:
         self.realtime = bool(realtime)
         self.clock = PacedClock()
         self.message = ""
-        """Large text at the top of the window: the task, a countdown, what to press."""
+        """Large text at the top of the window: the task, a countdown, what to press. Keep
+        lines short (about 25 characters fit beside the status panel at 853 px)."""
+        self.extra_status: list[tuple[str, str]] = []
+        """Lines an application adds to the top of the status panel (``pvf play``: block, trial)."""
         self._listeners: list[Callable[[int], None]] = []
         self._last_text = -np.inf
         self._last: tuple[Callable[[mujoco.MjvScene], None] | None, list[tuple[str, str]]] = (
@@ -440,7 +444,9 @@ class HumanViewer:
 
     def _set_texts(self, status: list[tuple[str, str]]) -> None:
         factor = self.clock.realtime_factor
-        status.append(("real time", "–" if factor is None else f"× {factor:.3f}"))
+        # ASCII only: MuJoCo's overlay font has no glyphs beyond it.
+        status = [*self.extra_status, *status]
+        status.append(("real time", "-" if factor is None else f"{factor:.3f}"))
         labels = "\n".join(label for label, _ in status)
         values = "\n".join(value for _, value in status)
         font, grid = mujoco.mjtFont, mujoco.mjtGridPos

@@ -85,9 +85,9 @@ HAND_BODY = "hand"
 HAND_GEOM_GROUP = 5
 """Geom group of the hand's sphere: hidden by MuJoCo's default visual options (groups 0-2
 are shown), so ``rgb_array`` frames look as before; the human viewer switches it on."""
-HAND_RADIUS = 0.04
-"""The hand sphere's radius, m: wider than the flange and the gripper stem (2.5 cm), so a
-double-click on the wrist in the viewer hits the hand rather than the arm."""
+HAND_RADIUS = 0.07
+"""The hand sphere's radius, m: wider than the iiwa's last link (5.5 cm) around the wrist,
+so the translucent ball shows around the flange before the person pulls it away."""
 
 
 def _add_hand(spec: mujoco.MjSpec) -> None:
@@ -109,7 +109,7 @@ def _add_hand(spec: mujoco.MjSpec) -> None:
     body.add_geom(
         name=name, type=mujoco.mjtGeom.mjGEOM_SPHERE, size=[HAND_RADIUS, 0.0, 0.0],
         contype=0, conaffinity=0, group=HAND_GEOM_GROUP, mass=0.0,
-        rgba=[1.0, 0.75, 0.1, 0.55],
+        rgba=[1.0, 0.8, 0.1, 0.4],
     )  # fmt: skip
 
 
