@@ -96,5 +96,5 @@ def test_bad_actions_and_stepping_before_reset_are_refused() -> None:
         env.step(bad)
     with pytest.raises(ValueError, match="num_envs=0 must be >= 1"):
         CupboardVectorEnv(num_envs=0)
-    with pytest.raises(ValueError, match=r"num_threads=0 must be in \[1, "):
+    with pytest.raises(ValueError, match=r"num_threads=0 must be >= 1"):
         CupboardVectorEnv(num_envs=1, num_threads=0)

@@ -4,7 +4,7 @@
 builds a :class:`CupboardVectorEnv`. Each copy is a full
 :class:`~pvf_gym.envs.cupboard.CupboardEnv` with its own ``MjData`` and controller, used
 as it is for construction and ``reset``. A step does in one numba call, with the GIL
-released and the copies spread over threads (``prange``), what ``CupboardEnv.step`` does
+released and the copies spread over threads, what ``CupboardEnv.step`` does
 in compiled code for each copy: the ``frame_skip`` physics steps with the controller
 (:func:`~pvf_gym.envs.physics.simulate_compiled`), the observation kernel
 (:func:`~pvf_gym.envs.observe.observe`), and copying out everything ``info`` reports.
@@ -13,9 +13,15 @@ with numpy, in the same floating-point operations as the single env, so observat
 rewards and info are bit for bit those of N single envs stepped alone
 (``tests/test_vector.py`` holds them equal, physics errors included).
 
-Why threads are correct here: MuJoCo's functions are thread-safe on distinct ``mjData``
-sharing nothing but a read-only ``mjModel`` (here each copy even has its own model), and
-every array the kernel writes belongs to one copy or is one row of a batch buffer.
+Threads: the kernel is compiled with ``nogil=True`` and takes a slice of the copies; the
+env keeps ``num_threads - 1`` Python threads that each run one slice while the calling
+thread runs the first, so the copies step on all cores at once. This is correct because
+MuJoCo's functions are thread-safe on distinct ``mjData`` (here each copy even has its own
+``mjModel``) and every array the kernel writes belongs to one copy or is one row of a
+batch buffer. Plain threads rather than numba's ``prange``: measured here on the shared
+2-core machine, prange's OpenMP barrier made a step of one or two copies 8x slower than a
+single env whenever another process held a core, and its parfor pass dropped a store into
+a copy's own array (numba 0.68).
 
 **Autoreset: Gymnasium 1.x next-step mode** (``metadata["autoreset_mode"] ==
 AutoresetMode.NEXT_STEP``, as ``SyncVectorEnv``'s default): the step on which copy i
@@ -39,15 +45,16 @@ Limits: guide sets without a compiled form (a user-defined ``GuideSet``) and
 
 from __future__ import annotations
 
+import os
 from collections.abc import Sequence
+from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple
 
 import gymnasium as gym
-import numba
 import numpy as np
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
-from numba import njit, prange
+from numba import njit
 from numba.typed import List
 from numpy.typing import NDArray
 
@@ -55,6 +62,7 @@ from pvf_gym.control.interface import E_LYAPUNOV, E_STORAGE, E_TANK, G_P, G_PHAS
 from pvf_gym.envs.cupboard import CupboardEnv
 from pvf_gym.envs.observe import O_GOAL_DIST, O_SUCCESS, O_TO_GO, O_TRACKING, observe
 from pvf_gym.envs.physics import simulate_compiled
+from pvf_gym.jit import bound_entry_point
 from pvf_gym.scene.mujoco_log import WarningCatcher, counter_text
 
 # Columns of the kernel's scalar output, per copy.
@@ -75,17 +83,11 @@ class BatchItem(NamedTuple):
     observe_args: tuple[Any, ...]
 
 
-@njit(cache=True, nogil=True)
-def _copy_row(src: np.ndarray, i: int, dst: np.ndarray) -> None:
-    """``dst[:] = src[i]``, as a call: written inline in the parallel loop, numba's parfor
-    pass dropped the store into the copy's own array (found here, numba 0.68)."""
-    for r in range(dst.shape[0]):
-        dst[r] = src[i, r]
-
-
-@njit(cache=True, nogil=True, parallel=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy")
 def step_batch(
     items: Any,
+    lo: int,
+    hi: int,
     active: np.ndarray,
     force: np.ndarray,
     n_steps: int,
@@ -100,13 +102,15 @@ def step_batch(
     phases: np.ndarray,
     scalars: np.ndarray,
 ) -> None:
-    """Step every copy with ``active[i]`` under ``force[i]`` (N); fill row i of each output."""
-    for i in prange(len(items)):
+    """Step copies ``lo`` to ``hi - 1`` that are ``active``, under ``force[i]`` (N); fill
+    row i of each output. Compiled without the GIL: each thread of the env runs one slice."""
+    for i in range(lo, hi):
         if not active[i]:
             continue
-        item = items[np.int64(i)]
+        item = items[i]
         mj, io, packed, params, robot, guides, state, out, work = item.loop
-        _copy_row(force, i, io.force)
+        for r in range(3):
+            io.force[r] = force[i, r]
         new, touched, total = simulate_compiled(
             n_steps, mj, io, packed, params, robot, guides, state, out, work
         )
@@ -160,8 +164,8 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     ``num_envs`` copies, each built with ``**env_kwargs`` (any ``CupboardEnv`` keyword);
     ``max_episode_steps`` truncates as the registration's ``TimeLimit`` does;
     ``autoreset_mode`` is ``NEXT_STEP`` (default) or ``SAME_STEP`` (see the module
-    docstring for both); ``num_threads`` caps numba's threads for the batch (default: all
-    of them, i.e. ``NUMBA_NUM_THREADS`` as it was when numba was imported, the cores).
+    docstring for both); ``num_threads`` threads step the copies, each a contiguous slice
+    (default: one per core, at most one per copy; this thread is one of them).
     """
 
     def __init__(
@@ -181,11 +185,8 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             raise ValueError("the native vector env does not render; use render_mode=None")
         if max_episode_steps is not None and int(max_episode_steps) < 1:
             raise ValueError(f"max_episode_steps={max_episode_steps!r} must be >= 1")
-        if num_threads is not None and not 1 <= int(num_threads) <= numba.config.NUMBA_NUM_THREADS:
-            raise ValueError(
-                f"num_threads={num_threads!r} must be in [1, {numba.config.NUMBA_NUM_THREADS}]"
-            )
-        self.num_threads = None if num_threads is None else int(num_threads)
+        if num_threads is not None and int(num_threads) < 1:
+            raise ValueError(f"num_threads={num_threads!r} must be >= 1")
         self.num_envs = int(num_envs)
         self.envs = [CupboardEnv(**env_kwargs) for _ in range(self.num_envs)]
         first = self.envs[0]
@@ -228,6 +229,16 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self._task = np.full(n, None, dtype=object)
         self._catcher = WarningCatcher()
         self._reset_once = False
+        # Contiguous slices of the copies, one per thread; this thread takes the first.
+        self.num_threads = min(int(num_threads or os.cpu_count() or 1), n)
+        edges = np.linspace(0, n, self.num_threads + 1).round().astype(int)
+        self._slices = [(int(a), int(b)) for a, b in zip(edges[:-1], edges[1:], strict=True)]
+        self._pool = ThreadPoolExecutor(self.num_threads - 1) if self.num_threads > 1 else None
+        self._kernel = bound_entry_point(step_batch, (
+            self._batch, 0, n, np.ones(n, np.uint8), np.zeros((n, 3)), self._frame_skip,
+            self._events, self._collided, self._warnings, self._obs, self._ee, self._obj,
+            self._assist, self._probs, self._phases, self._scalars,
+        ))  # fmt: skip
 
     @staticmethod
     def _item(env: CupboardEnv, task: str) -> BatchItem:
@@ -299,16 +310,19 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         force = a * self._max_force
         effort = a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2]
 
-        threads = numba.get_num_threads()
-        if self.num_threads is not None:
-            numba.set_num_threads(self.num_threads)
+        outputs = (
+            stepping.view(np.uint8), force, self._frame_skip, self._events, self._collided,
+            self._warnings, self._obs, self._ee, self._obj, self._assist, self._probs,
+            self._phases, self._scalars,
+        )  # fmt: skip
         with self._catcher:
-            step_batch(
-                self._batch, stepping.view(np.uint8), force, self._frame_skip, self._events,
-                self._collided, self._warnings, self._obs, self._ee, self._obj, self._assist,
-                self._probs, self._phases, self._scalars,
-            )  # fmt: skip
-        numba.set_num_threads(threads)
+            slices = [
+                self._pool.submit(self._kernel, self._batch, lo, hi, *outputs)
+                for lo, hi in self._slices[1:]
+            ]
+            self._kernel(self._batch, *self._slices[0], *outputs)
+            for done in slices:
+                done.result()
         texts = self._catcher.take()
         s = self._scalars
         self._n_collisions[stepping] += self._events[stepping]
@@ -431,5 +445,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         return out
 
     def close_extras(self, **kwargs: Any) -> None:
+        if self._pool is not None:
+            self._pool.shutdown()
         for env in self.envs:
             env.close()
