@@ -224,7 +224,6 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self._n_collisions = np.zeros(n, np.int64)
         self._elapsed = np.zeros(n, np.int64)
         self._done = np.zeros(n, np.bool_)
-        self._info_keys: dict[str, np.ndarray] = {}
         self._goal = np.zeros((n, 3))
         self._task = np.full(n, None, dtype=object)
         self._catcher = WarningCatcher()
@@ -242,6 +241,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
 
     @staticmethod
     def _item(env: CupboardEnv, task: str) -> BatchItem:
+        """Copy ``env``'s bound kernel arguments for episodes of ``task`` (views, no copies)."""
         return BatchItem(tuple(env._loop_args), tuple(env._observe_args[task]))
 
     # ------------------------------------------------------------------ reset
@@ -414,6 +414,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         return obs
 
     def _counter_text(self, i: int) -> str:
+        """Copy i's warnings in MuJoCo's words, from its counters (see the module docstring)."""
         w = self.envs[i].scene.data.warning
         return counter_text(w.number, w.lastinfo)
 
@@ -429,6 +430,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
 
     @staticmethod
     def _info_row(infos: dict[str, Any], info: dict[str, Any], i: int) -> None:
+        """Overwrite row i of existing info arrays with one copy's info dict."""
         for key, value in info.items():
             infos[key][i] = value
 
@@ -438,6 +440,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         return {k: info_value(v[i]) for k, v in infos.items() if not k.startswith("_")}
 
     def _with_masks(self, infos: dict[str, Any]) -> dict[str, Any]:
+        """Every key followed by its ``_key`` mask, all True: each copy reports every key."""
         out: dict[str, Any] = {}
         for key, value in infos.items():
             out[key] = value
@@ -445,6 +448,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         return out
 
     def close_extras(self, **kwargs: Any) -> None:
+        """Stop the threads and close every copy."""
         if self._pool is not None:
             self._pool.shutdown()
         for env in self.envs:
