@@ -190,6 +190,29 @@ def test_a_crash_mid_session_loses_only_the_trial_in_flight(
     assert len(rows) == 4 and len({(r["mode"], r["episode"]) for r in rows}) == 4
 
 
+def test_keyboard_device_hears_the_viewers_keys(person: Person) -> None:
+    """With the viewer open, a key press in the window moves the hand (and so pushes)."""
+    import gymnasium as gym
+
+    import pvf_gym
+    from pvf_gym.envs.hand import KeyboardOperator
+
+    env = gym.make(pvf_gym.ENV_ID, assistance="none", render_mode="human")
+    obs, info = env.reset(seed=0)
+    operator = KeyboardOperator(env, step=0.02)
+    operator.reset(seed=0)
+    handle = person.handles[-1]
+    hand = env.unwrapped.scene.hand_position.copy()
+    handle.press(viewer_module.KEY_PAGE_UP)
+    handle.press(viewer_module.KEY_PAGE_UP)
+    handle.press(viewer_module.KEY_SPACE)  # the study's start key: not a push
+    action = operator(obs, info)
+    np.testing.assert_allclose(env.unwrapped.scene.hand_position - hand, [0.0, 0.0, 0.04])
+    assert action[2] > 0.0
+    env.close()
+    assert not handle.running
+
+
 @pytest.mark.parametrize(
     ("flags", "message"),
     [

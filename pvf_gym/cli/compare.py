@@ -39,7 +39,8 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "compare",
         help="the benchmark report of one study/benchmark folder, or several side by side",
-        description=__doc__.split("\n\n")[0] if __doc__ else None,
+        description="The benchmark's report (tables, statistics, figure) of one pvf play or "
+        "pvf benchmark folder, or of several side by side, e.g. people beside synthetic users.",
     )
     p.add_argument("folders", nargs="+", type=Path, metavar="DIR",
                    help="folders holding an episodes.csv (pvf play or pvf benchmark)")  # fmt: skip

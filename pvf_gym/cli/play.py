@@ -38,7 +38,8 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "play",
         help="a person moves the robot in the viewer: a user study, same files as pvf benchmark",
-        description=__doc__.split("\n\n")[0] if __doc__ else None,
+        description="A person moves the robot in the viewer, trial by trial: a small user "
+        "study whose folder holds the same files as a pvf benchmark run.",
     )
     p.add_argument("--participant", required=True, metavar="ID",
                    help="participant ID (letters, digits, _ and -): the user column of episodes.csv")  # fmt: skip
