@@ -80,6 +80,7 @@ def main(out: str) -> int:
         "selected_body": int(viewer._handle.perturb.select),
         "hand_body": int(u.scene.hand_body_id),
     }
+    result["keyboard_hand_moved"] = press_page_up(env, obs, info, errors)
     env.close()
     # close() returns only once MuJoCo's render thread is gone: exiting with it still
     # running let atexit terminate GLFW under it (status 139).
@@ -87,6 +88,29 @@ def main(out: str) -> int:
     with open(out, "w", encoding="utf-8") as fh:
         json.dump(result, fh)
     return 0
+
+
+def press_page_up(env: gym.Env, obs: np.ndarray, info: dict, errors: list[str]) -> list[float]:
+    """Three Page Up presses in the window, stepped with the keyboard operator: how the
+    hand moved (the presses travel X server → MuJoCo's key callback → the operator)."""
+    from pvf_gym.envs.hand import KeyboardOperator
+
+    u = env.unwrapped
+    operator = KeyboardOperator(env, step=0.02)
+    operator.reset(seed=0)
+    hand = u.scene.hand_position.copy()
+    try:
+        mouse = XDoTool()
+        for _ in range(3):
+            mouse.key("Page_Up")
+    except Exception as exc:  # noqa: BLE001 - reported in the result file
+        errors.append(f"{type(exc).__name__}: {exc}")
+    deadline = time.monotonic() + 20.0
+    while time.monotonic() < deadline:
+        obs, _, _, _, info = env.step(operator(obs, info))
+        if u.scene.hand_position[2] - hand[2] >= 0.06 - 1e-9:
+            break
+    return (u.scene.hand_position - hand).tolist()
 
 
 if __name__ == "__main__":

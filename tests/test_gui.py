@@ -56,6 +56,11 @@ def test_drag_moves_the_hand_and_the_wrist_follows(drag: dict[str, Any]) -> None
     assert drag["selected_body"] == drag["hand_body"]
 
 
+def test_page_up_in_the_window_lifts_the_hand(drag: dict[str, Any]) -> None:
+    """Three key presses reach the keyboard operator through MuJoCo's key callback."""
+    np.testing.assert_allclose(drag["keyboard_hand_moved"], [0.0, 0.0, 0.06], atol=1e-9)
+
+
 def test_the_drag_is_the_operator_force(drag: dict[str, Any]) -> None:
     """The person's force reaches the arm as the action (non-zero operator_force), and the
     viewer's own mouse spring never does (xfrc_applied stays zero after every step)."""
