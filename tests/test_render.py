@@ -38,11 +38,11 @@ def test_simplify_keeps_corners_and_drops_collinear_points() -> None:
     assert len(simplify_polyline(line, 0.003)) == 2
 
 
-def test_drawn_rails_stay_within_tolerance_with_a_tenth_of_the_segments() -> None:
+def test_drawn_rails_stay_within_tolerance_with_few_segments() -> None:
     env = CupboardEnv()
     for rail in env.rails:
         drawn = simplify_polyline(rail)
-        assert len(drawn) - 1 <= 20, "a shipped rail needs 12-15 segments at 0.5 mm"
+        assert len(drawn) - 1 <= 10, "a shipped rail needs 6 segments at 2 mm"
         assert _distance_to_polyline(rail, drawn).max() <= RAIL_TOLERANCE + 1e-12
         np.testing.assert_array_equal(drawn[[0, -1]], rail[[0, -1]])
 
@@ -72,7 +72,7 @@ def test_markers_add_few_geoms_and_show_guides_false_draws_none() -> None:
     assert n_bare == n_scene
     segments = sum(len(simplify_polyline(r)) - 1 for r in guided.rails)
     # One capsule per drawn segment, one sphere per cart, one for the goal (was 400 + 3).
-    assert n_guided - n_scene == segments + len(guided.rails) + 1 <= 45
+    assert n_guided - n_scene == segments + len(guided.rails) + 1 <= 25
     assert np.any(with_guides != reference, axis=2).mean() > 0.002
     guided.close()
     bare_env.close()

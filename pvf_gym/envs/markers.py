@@ -9,8 +9,9 @@ Each capsule is a separate draw of some 900 triangles in every render pass, so o
 CPU-only OpenGL (EGL on llvmpipe) a rail drawn from its 200 sampled segments cost about
 2 ms per segment, 80 % of an ``rgb_array`` frame. A rail is drawn instead from the fewest
 segments that stay within :data:`RAIL_TOLERANCE` of the sampled polyline
-(:func:`simplify_polyline`, Ramer-Douglas-Peucker): 12-15 per shipped guide, and the
-frames look as before. GL lines (``mjGEOM_LINE``) would be cheaper still, but they are
+(:func:`simplify_polyline`, Ramer-Douglas-Peucker): 6 per shipped guide, and the frames
+look as before (0.2 % of the pixels of a 640x480 overview frame differ from the 200-segment
+drawing, where the overlapping translucent caps made the tube look beaded). GL lines (``mjGEOM_LINE``) would be cheaper still, but they are
 unlit, cast no shadow and keep their pixel width at any depth, so the rail's place in
 space is harder to read.
 """
@@ -35,9 +36,9 @@ GUIDE_COLOURS = np.array(
     dtype=np.float32,
 )
 _EYE = np.eye(3).ravel()
-RAIL_TOLERANCE = 0.0005
-"""Largest distance (m) between a drawn rail and its sampled polyline: a tenth of the tube's
-radius, so the fewer segments look the same."""
+RAIL_TOLERANCE = 0.002
+"""Largest distance (m) between a drawn rail and its sampled polyline: a third of the tube's
+radius, about half a pixel of the overview camera's 640x480 frame at the cupboard."""
 
 
 def guide_colour(i: int) -> NDArray[np.float32]:
