@@ -5,7 +5,9 @@
 
 Each argument is a ``pvf train --out`` folder. Plots the training episodes' return,
 success rate and length (``rollout/*``, a running mean over recent episodes) and the
-periodic evaluation's success rate (``eval/success_rate``) against timesteps.
+periodic evaluation's success rate (``eval/success_rate``, absent from ``--modes`` runs)
+against timesteps; the training episodes are the stochastic policy's, with its exploration
+noise.
 
 With ``--modes`` (runs trained with ``pvf train --modes``), plots the learning curve per
 assistance mode instead: the success rate of the limited operator on the curve's fixed
@@ -81,20 +83,22 @@ def main() -> None:
         plot_modes(args.runs, args.out or Path("docs/img/training_modes.png"))
         return
     args.out = args.out or Path("docs/img/training.png")
-    fig, axes = plt.subplots(1, len(PANELS), figsize=(15, 3.4))
     for run in args.runs:
         if not (run / "tb").is_dir():
             raise SystemExit(f"{run} has no tb/ folder: give the --out folder of a pvf train run")
-        for ax, (tag, label) in zip(axes, PANELS, strict=True):
-            steps, values = scalars(run, tag)
+    data = {run: {tag: scalars(run, tag) for tag, _ in PANELS} for run in args.runs}
+    # A --modes run logs no eval/success_rate (its curve is per mode): drop empty panels.
+    panels = [(t, label) for t, label in PANELS if any(d[t][0] for d in data.values())]
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.8 * len(panels), 3.4), squeeze=False)
+    for run in args.runs:
+        for ax, (tag, label) in zip(axes[0], panels, strict=True):
+            steps, values = data[run][tag]
             ax.plot(steps, values, marker="." if tag.startswith("eval") else None, label=run.name)
             ax.set_title(label, fontsize=10)
             ax.set_xlabel("timesteps")
             ax.grid(alpha=0.3)
-    axes[0].legend(fontsize=8)
-    fig.suptitle(
-        "Operators trained in 'multi' mode (pvf train; commands in assets/operators/*/model.json)"
-    )
+    axes[0][0].legend(fontsize=8)
+    fig.suptitle("Training episodes of pvf train runs (commands in each run's model.json)")
     fig.tight_layout()
     args.out.parent.mkdir(parents=True, exist_ok=True)
     fig.savefig(args.out, dpi=100)

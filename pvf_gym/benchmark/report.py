@@ -196,4 +196,6 @@ def _plot_row(axes: Any, groups: dict[str, Any]) -> None:
                             "kD", ms=5, label=legend if (n, j) == (0, 0) else None)  # fmt: skip
         ax.set_xticks(x, tasks)
         ax.set_ylabel(label)
+        # Every measure is >= 0; an all-zero panel (no collisions) keeps a readable 0-1 axis.
+        ax.set_ylim(bottom=0.0, top=max(ax.get_ylim()[1], 1.0))
         ax.grid(axis="y", alpha=0.3)
