@@ -228,6 +228,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self._task = np.full(n, None, dtype=object)
         self._catcher = WarningCatcher()
         self._reset_once = False
+        self._all = np.ones(n, np.bool_)
         # Contiguous slices of the copies, one per thread; this thread takes the first.
         self.num_threads = min(int(num_threads or os.cpu_count() or 1), n)
         edges = np.linspace(0, n, self.num_threads + 1).round().astype(int)
@@ -301,12 +302,17 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         act = np.asarray(actions, dtype=np.float64)
         if act.shape != (self.num_envs, 3):
             raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {act.shape}")
+        # Next-step autoreset: the copies that finished last step are reset, not stepped.
+        # Rows of such copies are computed below like the others and then overwritten by
+        # their reset (observation, info, reward 0, flags False).
         resetting = self._done.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        stepping = ~resetting if resetting is not None else np.ones(self.num_envs, np.bool_)
-        if not np.isfinite(act[stepping]).all():
-            bad = int(np.flatnonzero(~np.isfinite(act).all(axis=1) & stepping)[0])
+        partial = resetting is not None and bool(resetting.any())
+        stepping = ~resetting if partial else self._all
+        finite = np.isfinite(act).all(axis=1)
+        if not finite[stepping].all():
+            bad = int(np.flatnonzero(~finite & stepping)[0])
             raise ValueError(f"action of env {bad} must be finite, got {act[bad].tolist()}")
-        a = np.clip(act, -1.0, 1.0)
+        a = np.minimum(np.maximum(act, -1.0), 1.0)
         force = a * self._max_force
         effort = a[:, 0] * a[:, 0] + a[:, 1] * a[:, 1] + a[:, 2] * a[:, 2]
 
@@ -325,19 +331,27 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
                 done.result()
         texts = self._catcher.take()
         s = self._scalars
-        self._n_collisions[stepping] += self._events[stepping]
-        error = stepping & (self._warnings > self._prev_warnings)
-        self._prev_warnings[stepping] = self._warnings[stepping]
+        self._n_collisions += self._events
+        error = self._warnings > self._prev_warnings
+        if partial:
+            error &= stepping  # a reset copy's counters are from before its reset
+        self._prev_warnings[:] = self._warnings
         obs = self._obs.copy()
         warning_text = np.full(self.num_envs, "", dtype=object)
-        for i in np.flatnonzero(error):
-            warning_text[i] = texts if int(error.sum()) == 1 and texts else self._counter_text(i)
+        errors = np.flatnonzero(error) if error.any() else ()
+        for i in errors:
+            warning_text[i] = texts if len(errors) == 1 and texts else self._counter_text(i)
             obs[i] = self._recover(i)
-        self._last_obs[stepping & ~error] = obs[stepping & ~error]
+        if len(errors):
+            self._last_obs[~error] = obs[~error]
+        else:
+            self._last_obs[:] = obs
 
         remaining = s[:, S_TO_GO] + s[:, S_TRACKING]
-        progress = np.where(error, 0.0, self._to_go - remaining)
-        self._to_go = np.where(stepping, remaining, self._to_go)
+        progress = self._to_go - remaining
+        if len(errors):
+            progress[error] = 0.0
+        self._to_go = remaining
         success = ~error & (s[:, S_SUCCESS] != 0.0)
         first = self.envs[0]
         r_progress = first.progress_weight * progress
@@ -348,7 +362,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         r_effort = -first.effort_weight * effort
         rewards = 0.0 + r_progress + r_success + r_collision + r_effort
         terminated = success | error
-        self._elapsed[stepping] += 1
+        self._elapsed += 1
         truncated = (
             np.zeros(self.num_envs, np.bool_)
             if self.max_episode_steps is None
@@ -359,7 +373,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             "task": self._task.copy(), "tracking_error": s[:, S_TRACKING].copy(),
             "collision": self._collided.copy(), "n_collisions": self._n_collisions.copy(),
             "guide_probabilities": self._probs.copy(), "guide_phases": self._phases.copy(),
-            "operator_force": np.where(stepping[:, None], force, 0.0),
+            "operator_force": force,
             "assistance_force": self._assist.copy(), "success": success,
             "lyapunov": s[:, S_LYAPUNOV].copy(), "energy": s[:, S_ENERGY].copy(),
             "tank_energy": s[:, S_TANK].copy(), "physics_error": error,
@@ -369,12 +383,12 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             "reward_progress": r_progress, "reward_success": r_success,
             "reward_collision": r_collision, "reward_effort": r_effort,
         }  # fmt: skip
-        for i in np.flatnonzero(error):
+        for i in errors:
             self.envs[i]._physics_warning = warning_text[i]
             self._info_row(infos, self.envs[i]._info(bool(self._collided[i]), False, True), i)
         infos = self._with_masks(infos)
         if resetting is not None:
-            for i in np.flatnonzero(resetting):
+            for i in np.flatnonzero(resetting) if partial else ():
                 obs[i], info = self._reset_copy(i, None, None)
                 rewards[i], terminated[i], truncated[i] = 0.0, False, False
                 self._info_row(infos, info, i)
@@ -444,7 +458,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         out: dict[str, Any] = {}
         for key, value in infos.items():
             out[key] = value
-            out[f"_{key}"] = np.ones(self.num_envs, np.bool_)
+            out[f"_{key}"] = self._all.copy()
         return out
 
     def close_extras(self, **kwargs: Any) -> None:
