@@ -68,7 +68,10 @@ def test_shipped_library_is_regenerated_from_the_shipped_demos(tmp_path: Path) -
     assert main(["guides", "learn", str(asset_path("cupboard_demos.npz")), "--out", str(out)]) == 0
     shipped, again = GuideLibrary.load(asset_path("cupboard_guides.npz")), GuideLibrary.load(out)
     assert shipped.names == again.names
+    # Equal to rounding, not bit for bit: EM's sums depend on the installed numpy/BLAS build
+    # (a fresh install here on 2026-12-17 gave means 7e-15 m off the shipped file). A real
+    # change of the pipeline moves them by far more than 1e-9.
     for a, b in zip(shipped.gmms, again.gmms, strict=True):
-        np.testing.assert_array_equal(a.means, b.means)
-        np.testing.assert_array_equal(a.covariances, b.covariances)
-        np.testing.assert_array_equal(a.priors, b.priors)
+        np.testing.assert_allclose(a.means, b.means, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.covariances, b.covariances, rtol=1e-7, atol=1e-15)
+        np.testing.assert_allclose(a.priors, b.priors, rtol=0, atol=1e-9)
