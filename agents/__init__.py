@@ -8,6 +8,8 @@ An operator has ``reset(seed=None)`` and ``__call__(obs, info) -> action``, wher
   (:func:`load_population_spec`; :func:`draw_population` draws from any spec);
 * :func:`make_naive`, :func:`make_mind_changer`: the two special users;
 * :class:`StraightPushOperator`: the simplest push, used by ``pvf demo``;
+* :class:`RouteTeacher`: pure pursuit along a task's guide path, the teacher the trained
+  operators first imitate (:mod:`agents.pretrain`);
 * :func:`load`, :func:`available`: trained policies; ``load("ppo")``/``load("sac")`` act
   across modes under a person's limits (:class:`Limits`, trained in :class:`HumanLimits`).
 """
@@ -27,6 +29,7 @@ from agents.human import (
     population_member,
 )
 from agents.limits import HumanLimits, Limits
+from agents.route import RouteTeacher
 from agents.straight import StraightPushOperator
 from agents.trained import available, load
 
@@ -35,6 +38,7 @@ __all__ = [
     "load",
     "HumanLimits",
     "Limits",
+    "RouteTeacher",
     "PARAM_RANGES",
     "STYLES",
     "HumanParams",

@@ -84,8 +84,15 @@ class RouteTeacher:
         routes = [rails[names.index(task)] for task in base.tasks]
         return cls(routes, max_force=float(base.max_force), **kwargs)
 
+    name = "route_teacher"
+    metadata: dict[str, Any] = {}
+
     def reset(self, seed: int | None = None) -> None:
         """Nothing to reset: the teacher is a function of the observation."""
+
+    def predict(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """The command for one observation: the policy interface a ``LimitedOperator`` wraps."""
+        return self(obs, {})
 
     def __call__(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         """The commanded force for the (delayed) observation, in units of ``max_force``."""

@@ -29,7 +29,7 @@ import os
 import zipfile
 import zlib
 from pathlib import Path
-from typing import Any
+from typing import Any, Protocol
 
 import numpy as np
 from numpy.typing import NDArray
@@ -49,6 +49,17 @@ ACTION_SHAPE = (3,)
 # (one optimizer for the actor-critic) and SAC (actor, critic, entropy) apart.
 _ZIP_SIGNATURE = {"ppo": {"policy.optimizer.pth"}, "sac": {"actor.optimizer.pth"}}
 _REQUIRED_META = ("algo", "format_version", "command")
+
+
+class Policy(Protocol):
+    """What :class:`LimitedOperator` wraps: a deterministic ``predict`` with a name."""
+
+    name: str
+    metadata: dict[str, Any]
+
+    def predict(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """The command for one (delayed) observation, in units of ``max_force``."""
+        ...
 
 
 class TrainedOperator:
@@ -126,7 +137,7 @@ class LimitedOperator:
     reset takes the episode's first observation.
     """
 
-    def __init__(self, policy: TrainedOperator, limits: Limits, dt: float, max_force: float):
+    def __init__(self, policy: Policy, limits: Limits, dt: float, max_force: float) -> None:
         self.policy = policy
         self.name = policy.name
         self.metadata = policy.metadata

@@ -32,19 +32,6 @@ GAINS = [  # (stiffness N/m, damping N·s/m, cruise speed m/s)
 ]
 
 
-class _AsPolicy:
-    """The teacher with the ``predict`` a LimitedOperator calls."""
-
-    name = "teacher"
-    metadata: dict[str, object] = {}
-
-    def __init__(self, teacher: RouteTeacher) -> None:
-        self.teacher = teacher
-
-    def predict(self, obs: np.ndarray) -> np.ndarray:
-        return self.teacher(obs, {})
-
-
 def main() -> None:
     """Print one row per gain setting and arm damping."""
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
@@ -59,7 +46,7 @@ def main() -> None:
     for (k, d, speed), b in itertools.product(GAINS, (0.0, DEFAULT_ARM_DAMPING_NS_PER_M)):
         teacher = RouteTeacher.from_env(env, stiffness=k, damping=d, speed=speed)
         limits = Limits(arm_damping_ns_per_m=b)
-        operator = LimitedOperator(_AsPolicy(teacher), limits, base.dt, base.max_force)  # type: ignore[arg-type]
+        operator = LimitedOperator(teacher, limits, base.dt, base.max_force)
         logs = [
             run_episode(env, operator, seed=10_000 + i, task=task)
             for task in base.tasks

@@ -153,7 +153,7 @@ class _Echo:
 def test_limited_operator_matches_the_training_wrapper() -> None:
     """Acting on raw observations, the operator applies what the wrapper applied in training."""
     limits = Limits(force_limit_n=30.0, delay_s=0.1, max_force_rate_n_per_s=200.0)
-    operator = LimitedOperator(_Echo(), limits, DT, MAX_FORCE)  # type: ignore[arg-type]
+    operator = LimitedOperator(_Echo(), limits, DT, MAX_FORCE)
     reference = LimitState(limits, DT, MAX_FORCE)
     rng = np.random.default_rng(0)
     for episode in range(2):

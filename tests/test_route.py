@@ -58,29 +58,16 @@ def test_bad_routes_raise() -> None:
         RouteTeacher([])
 
 
-class _Policy:
-    """The teacher in the shape LimitedOperator wraps (``predict``)."""
-
-    name = "teacher"
-    metadata: dict[str, object] = {}
-
-    def __init__(self, teacher: RouteTeacher) -> None:
-        self.teacher = teacher
-
-    def predict(self, obs: np.ndarray) -> np.ndarray:
-        return self.teacher(obs, {})
-
-
 @pytest.mark.parametrize("task", ["upper", "lower"])
 def test_places_the_object_unguided_under_a_persons_limits(task: str) -> None:
     """In "none" mode, seeing 150 ms old observations, rate- and norm-limited: it places."""
     env = gym.make(pvf_gym.ENV_ID, assistance="none")
     base = env.unwrapped
     operator = LimitedOperator(
-        _Policy(RouteTeacher.from_env(env)),
+        RouteTeacher.from_env(env),
         Limits(),
         base.dt,
-        base.max_force,  # type: ignore[arg-type]
+        base.max_force,
     )
     log = run_episode(env, operator, seed=10_000, task=task)
     env.close()
