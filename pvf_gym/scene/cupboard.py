@@ -33,7 +33,10 @@ A scene file (`xml_file=`) must give, by these names:
   guides' own names then make the tasks.
 
 Gravity compensation is not written in the file: the loader sets `gravcomp` on every body
-from the first arm joint's body down and `actgravcomp` on the arm joints.
+from the first arm joint's body down and `actgravcomp` on the arm joints. The loader also adds
+the operator's hand, a collision-free mocap body `hand` (or `operator_hand` when the scene
+has a body `hand`). Optional: a custom numeric `joint_speed_limits` (rad/s, one per arm
+joint), against which the reset option `qvel` is checked.
 """
 """What :class:`CupboardScene` requires of an MJCF file; checked at load, errors name what is missing."""
 
