@@ -419,9 +419,13 @@ def run(args: argparse.Namespace) -> int:
     groups = operator_groups(specs) if args.by == "operator" else None
     table = write_outputs(out, args.seed, title, groups=groups)
     print(table)
-    workers = args.workers or ("all" if args.backend == "ray" else os.cpu_count())
+    workers = (
+        _count(args.workers or os.cpu_count() or 1, "worker")
+        if args.workers or args.backend != "ray"
+        else "all workers"
+    )
     print(
-        f"{len(design) - already} episodes run in {seconds:.1f} s with {workers} workers "
+        f"{len(design) - already} episodes run in {seconds:.1f} s with {workers} "
         f"({args.backend}); outputs in {out}/"
     )
     return 0

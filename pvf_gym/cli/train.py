@@ -240,6 +240,6 @@ def run(args: argparse.Namespace) -> int:
         for task, r in meta["evaluation"][mode].items():
             print(
                 f"  {mode:<6} {task:<5} success {100 * r['success_rate']:5.1f}%  "
-                f"time {r['mean_time_s']:5.2f} s  collisions {r['mean_collisions']:.2f}"
+                f"time {r['mean_time_s']:5.2f} s  collisions {r['mean_collisions']:.2f} / trial"
             )
     return 0

@@ -19,7 +19,7 @@ untouched. So:
   drag of the hand from where the hand is, so Ctrl+right-drag anywhere moves the hand and
   nothing else.
 
-The viewer process problems this module fixes (issue 12): the ``camera`` kwarg was ignored
+What this module gets right that a bare ``launch_passive`` did not: the ``camera`` kwarg was ignored
 (now the env's named camera is the viewer's fixed camera), nothing paced the simulation
 (:class:`PacedClock` holds simulated time to wall time), the interpreter crashed at exit
 because the viewer's thread was still rendering while ``atexit`` terminated GLFW (now
