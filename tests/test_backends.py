@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import os
 import sys
 from pathlib import Path
 
 import pytest
 
-from pvf_gym.benchmark.backends import BackendError, chunk_size
+from pvf_gym.benchmark.backends import THREAD_VARS, BackendError, chunk_size
 from pvf_gym.benchmark.runner import run_jobs
 from pvf_gym.cli import main
 
@@ -56,3 +57,15 @@ def test_train_on_ray_without_ray_is_one_line_saying_how_to_install(
     assert exc.value.code == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and 'pip install -e ".[ray]"' in err
+
+
+def test_a_worker_pins_torch_even_when_an_operator_imports_it_later() -> None:
+    """pin_threads does not import torch (2 s per worker) but still leaves it one thread."""
+    import subprocess
+
+    code = ("import sys; from pvf_gym.benchmark.backends import pin_threads; pin_threads(); "
+            "assert 'torch' not in sys.modules; import torch; print(torch.get_num_threads())")  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k not in THREAD_VARS}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True)  # fmt: skip
+    assert out.stdout.strip() == "1"

@@ -57,18 +57,19 @@ def pin_threads() -> None:
     """One BLAS and one torch thread in this process: on 2 cores, more threads only fight.
 
     Measured here: the EM fit of a guide library ran 12× slower with BLAS's default pool
-    competing with the other workers.
+    competing with the other workers. torch is pinned only if it is already imported: a
+    later import reads ``OMP_NUM_THREADS`` (set here) for its pool, and importing it only
+    to pin it cost each worker about 2 s of its start-up, for scripted operators that
+    never use it.
     """
     for var in THREAD_VARS:
         os.environ[var] = "1"
     from threadpoolctl import threadpool_limits
 
     threadpool_limits(1)
-    try:
-        import torch
-    except ImportError:
-        return
-    torch.set_num_threads(1)
+    torch = sys.modules.get("torch")
+    if torch is not None:
+        torch.set_num_threads(1)
 
 
 class EpisodeWorker:
