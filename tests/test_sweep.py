@@ -6,9 +6,10 @@ import csv
 import json
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from pvf_gym.benchmark.sweep import grid_points, point_folder
+from pvf_gym.benchmark.sweep import grid_points, parameter_summaries, point_folder
 from pvf_gym.cli import main
 
 COMMON = ["--operators", "population", "--users", "1", "--episodes", "1", "--modes", "none,multi",
@@ -58,6 +59,20 @@ def test_one_table_row_per_point_and_mode_and_one_figure_per_parameter(swept: Pa
     for key in ("k", "energy_tank"):
         assert (swept / f"sweep_{key}.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert (swept / "points" / "000_k=300,energy_tank=false" / "figure.png").is_file()
+
+
+def test_each_parameter_value_pools_the_points_that_have_it(swept: Path) -> None:
+    record = json.loads((swept / "sweep.json").read_text())
+    with open(swept / "sweep.csv", newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for key, column in (("k", "k"), ("energy_tank", "energy_tank")):
+        pooled = parameter_summaries(swept, record, key)
+        for value, summary in zip(["300", "1500"] if key == "k" else ["false", "true"], pooled,
+                                  strict=True):  # fmt: skip
+            sel = [float(r["effort_Ns_mean"]) for r in rows
+                   if r[column] == value and r["mode"] == "multi"]  # fmt: skip
+            assert summary["multi"]["effort_Ns"]["n"] == 4, "2 points × 2 episodes"
+            assert summary["multi"]["effort_Ns"]["mean"] == pytest.approx(np.mean(sel))
 
 
 def test_a_sweep_resumes_and_ends_with_the_same_bytes(swept: Path, tmp_path: Path) -> None:

@@ -142,6 +142,18 @@ def table_csv(table: Sequence[dict[str, Any]]) -> str:
     return buf.getvalue()
 
 
+def parameter_summaries(out: Path, record: Mapping[str, Any], key: str) -> list[dict[str, Any]]:
+    """Per value of ``key``, the per-mode summary of every episode at points with that value."""
+    pooled = []
+    for value in record["params"][key]:
+        rows = []
+        for point in record["points"]:
+            if json.dumps(point["params"][key]) == json.dumps(value):
+                rows += read_episodes(out / "points" / point["folder"] / "episodes.csv")
+        pooled.append(_pooled(rows))
+    return pooled
+
+
 def plot_parameter(out: Path, record: Mapping[str, Any], key: str, path: Path, title: str) -> Path:
     """Time, error, collisions and effort against ``key``'s values, one line per mode.
 
@@ -150,13 +162,7 @@ def plot_parameter(out: Path, record: Mapping[str, Any], key: str, path: Path, t
     their values, anything else (booleans, file names) at even steps.
     """
     values = record["params"][key]
-    pooled: list[dict[str, Any]] = []
-    for value in values:
-        rows = []
-        for point in record["points"]:
-            if json.dumps(point["params"][key]) == json.dumps(value):
-                rows += read_episodes(out / "points" / point["folder"] / "episodes.csv")
-        pooled.append(_pooled(rows))
+    pooled = parameter_summaries(out, record, key)
     numeric = all(isinstance(v, (int, float)) and not isinstance(v, bool) for v in values)
     x = np.array(values, dtype=float) if numeric else np.arange(len(values), dtype=float)
     fig, axes = plt.subplots(1, len(PANELS), figsize=(15, 3.6))
