@@ -51,6 +51,7 @@ class NativeVecEnv(VecEnv):
         return obs
 
     def step_async(self, actions: np.ndarray) -> None:
+        """Keep the actions; the batch is stepped in :meth:`step_wait` (nothing runs aside)."""
         self._actions = np.asarray(actions)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
@@ -68,21 +69,26 @@ class NativeVecEnv(VecEnv):
         return obs, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
+        """Stop the vector env's threads and close its copies."""
         self.venv.close()
 
     def _copies(self, indices: VecEnvIndices) -> list[Any]:
+        """The copies SB3's ``indices`` name (all by default)."""
         return [self.venv.envs[i] for i in self._get_indices(indices)]
 
     def get_attr(self, attr_name: str, indices: VecEnvIndices = None) -> list[Any]:
+        """An attribute of each copy (a ``CupboardEnv``, unwrapped)."""
         return [getattr(env, attr_name) for env in self._copies(indices)]
 
     def set_attr(self, attr_name: str, value: Any, indices: VecEnvIndices = None) -> None:
+        """Set an attribute on each copy."""
         for env in self._copies(indices):
             setattr(env, attr_name, value)
 
     def env_method(
         self, method_name: str, *method_args: Any, indices: VecEnvIndices = None, **kwargs: Any
     ) -> list[Any]:
+        """Call a method of each copy."""
         return [getattr(env, method_name)(*method_args, **kwargs) for env in self._copies(indices)]
 
     def env_is_wrapped(self, wrapper_class: type, indices: VecEnvIndices = None) -> list[bool]:
@@ -90,6 +96,7 @@ class NativeVecEnv(VecEnv):
         return [False for _ in self._get_indices(indices)]
 
     def get_images(self) -> Sequence[np.ndarray | None]:
+        """No images: the batch is built without renderers."""
         return [None] * self.num_envs
 
 
