@@ -15,7 +15,7 @@ export MUJOCO_GL ?= egl
 $(STAMP): pyproject.toml constraints.txt
 	@test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PY) -m pip install --quiet --upgrade pip
-	$(PY) -m pip install --quiet -c constraints.txt -e ".[rl,dev]"
+	$(PY) -m pip install --quiet -c constraints.txt -e ".[rl,dev,ray]"
 	@touch $@
 
 install: $(STAMP)
