@@ -18,8 +18,10 @@ from typing import Any
 
 import pytest
 
+from pvf_gym.benchmark.backends import LOOPBACK_ONLY
 from pvf_gym.cli import main
 
+os.environ.setdefault(LOOPBACK_ONLY, "0")  # this module's Ray instance stays on 127.0.0.1
 ray = pytest.importorskip("ray")
 
 TINY = ["benchmark", "--operators", "population", "--users", "1", "--modes", "none,multi",
@@ -33,6 +35,7 @@ CLI = "import sys; from pvf_gym.cli import main; sys.exit(main(sys.argv[1:]))"
 def ray_instance() -> Iterator[Any]:
     """A local Ray instance for the module; the CLI uses it instead of starting its own."""
     ray.init(num_cpus=2, include_dashboard=False, logging_level="WARNING")
+    assert ray.nodes()[0]["NodeManagerAddress"] == "127.0.0.1"
     yield ray
     ray.shutdown()
 
@@ -138,3 +141,12 @@ def test_train_on_ray_writes_one_run_folder_per_seed_as_a_local_run(
     assert main([*tiny, "--seed", "1", "--out", str(local)]) == 0
     alone = json.loads((local / "model.json").read_text())
     assert alone["evaluation"] == metas[1]["evaluation"], "a Ray task trains the same model"
+
+
+def test_a_local_ray_instance_started_by_pvf_stays_on_loopback() -> None:
+    code = ("from pvf_gym.benchmark.backends import connect_ray; c = connect_ray(None, 1); "
+            "print(c.ray.nodes()[0]['NodeManagerAddress']); c.close()")  # fmt: skip
+    env = {k: v for k, v in os.environ.items() if k != LOOPBACK_ONLY}
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,
+                         check=True, timeout=120)  # fmt: skip
+    assert out.stdout.strip().splitlines()[-1] == "127.0.0.1"

@@ -217,8 +217,21 @@ def run_local(
 
 
 # ---------------------------------------------------------------------------- ray
-def import_ray() -> Any:
-    """The ``ray`` module, or a BackendError saying how to install it."""
+LOOPBACK_ONLY = "RAY_ENABLE_WINDOWS_OR_OSX_CLUSTER"
+"""Ray's switch (read when ``ray`` is imported) that keeps a local instance on 127.0.0.1."""
+
+
+def import_ray(local: bool) -> Any:
+    """The ``ray`` module, or a BackendError saying how to install it.
+
+    ``local``: the caller will start a local instance rather than join a cluster. Ray would
+    bind that instance to the machine's network address and talk to itself through it;
+    with ``LOOPBACK_ONLY=0`` set before the import (Ray's switch for laptops) it stays on
+    127.0.0.1, as a one-machine instance should. Not for a cluster: a driver joining one
+    must announce an address the other nodes can reach.
+    """
+    if local and "ray" not in sys.modules:
+        os.environ.setdefault(LOOPBACK_ONLY, "0")
     try:
         import ray
     except ImportError as exc:
@@ -253,7 +266,7 @@ def connect_ray(address: str | None, num_cpus: int | None = None) -> RayConnecti
     used as it is. A local instance gets ``num_cpus`` CPUs (default: all cores) and no
     dashboard. Failing to reach a cluster is a BackendError naming the address.
     """
-    ray = import_ray()
+    ray = import_ray(local=not address)
     if ray.is_initialized():
         return RayConnection(ray, started=False)
     quiet = {"logging_level": logging.WARNING, "log_to_driver": True}

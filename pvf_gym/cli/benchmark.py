@@ -120,7 +120,7 @@ def check_backend(backend: str, ray_address: str | None) -> None:
     if ray_address and backend != "ray":
         raise BackendError(f"--ray-address {ray_address!r} needs --backend ray")
     if backend == "ray":
-        import_ray()
+        import_ray(local=not ray_address)
 
 
 POPULATION_FACTORY = "agents:population_member"
