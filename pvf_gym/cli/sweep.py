@@ -43,7 +43,9 @@ def add_parser(sub: Any) -> None:
     p = sub.add_parser(
         "sweep",
         help="the benchmark over a grid of env kwargs: one table, figures per parameter",
-        description=__doc__.split("\n\n")[0] if __doc__ else None,
+        description="Run the benchmark's design at every point of a grid of env kwargs "
+        "(--param KEY=V1,V2,..., repeatable), on either backend, resumable; one table over "
+        "the points and a figure per parameter.",
     )
     p.add_argument(
         "--param",
