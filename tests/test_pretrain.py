@@ -89,11 +89,11 @@ def test_anchored_optimizer_adds_the_imitation_gradient(algo: str) -> None:
     x, y = torch.as_tensor(obs), torch.as_tensor(labels)
     anchored = AnchoredOptimizer(holder.optimizer, model, algo, obs, labels, 1.0, lambda o: o)
     assert anchored.param_groups is holder.optimizer.param_groups
-    before = float(imitation_loss(model, algo, x, y))
+    before = float(imitation_loss(model, algo, x, y).detach())
     for _ in range(200):
         anchored.zero_grad()
         anchored.step()
-    after = float(imitation_loss(model, algo, x, y))
+    after = float(imitation_loss(model, algo, x, y).detach())
     assert after < 0.5 * before  # nothing else moves the actor here
     for p in actor_parameters(model, algo):
         p.requires_grad_(False)
