@@ -162,6 +162,11 @@ class TrainConfig:
             raise ValueError(f"unknown modes {bad}; valid: {ASSISTANCE_MODES}")
         if self.modes:
             self.limits()  # validates the limits
+        if self.pretrain_episodes < 0 or self.dagger_rounds < 0:
+            raise ValueError(
+                f"pretrain_episodes={self.pretrain_episodes} and dagger_rounds="
+                f"{self.dagger_rounds} must be >= 0"
+            )
         if self.pretrain_episodes and not self.modes:
             raise ValueError("pretraining needs --modes (the teacher acts under the limits)")
         if self.pretrain_episodes:

@@ -165,3 +165,25 @@ def test_pretrained_run_imitates_the_teacher(tmp_path: Path, algo: str) -> None:
         assert "--bc-weight 5" in meta["command"]
         with np.load(out / "pretrain_data.npz") as kept:
             assert len(kept["obs"]) == rounds[-1]["samples"] == len(kept["labels"])
+
+
+@pytest.mark.parametrize(
+    ("flags", "message"),
+    [
+        (["--algo", "ppo", "--pretrain-episodes", "5"], "pretraining needs --modes"),
+        (["--algo", "sac", "--modes", "none", "--dagger-rounds", "-1"], "dagger_rounds=-1"),
+        (["--algo", "ppo", "--modes", "none", "--arm-damping", "-3"], "arm_damping_ns_per_m=-3.0"),
+        ([], "--algo is required"),
+    ],
+)
+def test_bad_train_flags_are_one_line_with_status_2(
+    tmp_path: Path, flags: list[str], message: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from pvf_gym.cli import main
+
+    out = tmp_path / "run"
+    with pytest.raises(SystemExit) as exit_info:
+        main(["train", *flags, "--out", str(out)])
+    err = capsys.readouterr().err
+    assert exit_info.value.code == 2 and err.count("\n") == 1 and message in err, err
+    assert err.startswith("pvf train: ") and not out.exists()

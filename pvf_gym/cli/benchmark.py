@@ -23,6 +23,7 @@ from pvf_gym.benchmark.design import (
     make_design,
     resolve_factory,
 )
+from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
 
 DEFAULT_OPERATORS = "population,ppo,sac"
@@ -352,9 +353,8 @@ def run_with_progress(
 
 
 def _usage_error(message: str) -> NoReturn:
-    """Print one line to stderr and exit with status 2, argparse's status for bad flags."""
-    print(f"pvf benchmark: {message}", file=sys.stderr)
-    raise SystemExit(2)
+    """A user error of this command (see :func:`pvf_gym.cli.errors.usage_error`)."""
+    usage_error("pvf benchmark", message)
 
 
 def run(args: argparse.Namespace) -> int:

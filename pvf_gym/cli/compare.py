@@ -20,9 +20,10 @@ from __future__ import annotations
 
 import argparse
 import json
-import sys
 from pathlib import Path
 from typing import Any, NoReturn
+
+from pvf_gym.cli.errors import usage_error
 
 SIDE_BY_SIDE = (
     ("time_s", "execution time [s]", 1.0),
@@ -55,8 +56,8 @@ def add_parser(sub: Any) -> None:
 
 
 def _usage_error(message: str) -> NoReturn:
-    print(f"pvf compare: {message}", file=sys.stderr)
-    raise SystemExit(2)
+    """A user error of this command (see :func:`pvf_gym.cli.errors.usage_error`)."""
+    usage_error("pvf compare", message)
 
 
 def read_folder(folder: Path) -> tuple[list[dict[str, Any]], dict[str, Any]]:

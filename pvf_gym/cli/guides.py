@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import os
 import string
-import sys
 import time
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, NoReturn
@@ -13,6 +12,7 @@ from typing import TYPE_CHECKING, Any, NoReturn
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.cli.errors import usage_error
 from pvf_gym.text import count
 
 if TYPE_CHECKING:  # the guides package is imported only when a command runs: fast `pvf -h`
@@ -70,9 +70,8 @@ def add_parser(sub: Any) -> None:
 
 
 def _usage_error(message: str) -> NoReturn:
-    """Print one line to stderr and exit with status 2, argparse's status for bad input."""
-    print(f"pvf guides learn: {message}", file=sys.stderr)
-    raise SystemExit(2)
+    """A user error of this command (see :func:`pvf_gym.cli.errors.usage_error`)."""
+    usage_error("pvf guides learn", message)
 
 
 def parse_names(text: str) -> list[str]:

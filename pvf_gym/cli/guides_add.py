@@ -13,7 +13,6 @@ from __future__ import annotations
 import argparse
 import math
 import os
-import sys
 import time
 from pathlib import Path
 from typing import Any, NoReturn
@@ -21,6 +20,7 @@ from typing import Any, NoReturn
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.cli.errors import usage_error
 from pvf_gym.text import count
 
 _PROG = "pvf guides add"
@@ -58,9 +58,8 @@ def add_parser(guides_sub: Any) -> None:
 
 
 def _usage_error(message: str) -> NoReturn:
-    """Print one line to stderr and exit with status 2, argparse's status for bad input."""
-    print(f"{_PROG}: {message}", file=sys.stderr)
-    raise SystemExit(2)
+    """A user error of this command (see :func:`pvf_gym.cli.errors.usage_error`)."""
+    usage_error(_PROG, message)
 
 
 def load_demo_sources(

@@ -18,7 +18,6 @@ pilot with a scripted mouse).
 from __future__ import annotations
 
 import argparse
-import sys
 import time
 from pathlib import Path
 from typing import Any, NoReturn
@@ -26,6 +25,7 @@ from typing import Any, NoReturn
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
 
 DEVICES = ("mouse", "keyboard")
@@ -68,9 +68,8 @@ def add_parser(sub: Any) -> None:
 
 
 def _usage_error(message: str) -> NoReturn:
-    """One line on stderr, exit status 2: a bad flag, folder or environment."""
-    print(f"pvf play: {message}", file=sys.stderr)
-    raise SystemExit(2)
+    """A user error of this command (see :func:`pvf_gym.cli.errors.usage_error`)."""
+    usage_error("pvf play", message)
 
 
 def log(event: str, **fields: Any) -> None:

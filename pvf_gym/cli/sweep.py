@@ -22,7 +22,6 @@ from typing import Any
 from pvf_gym.benchmark.design import check_choices, check_env_kwargs, make_design
 from pvf_gym.cli.benchmark import (
     _count,
-    _usage_error,
     add_design_arguments,
     check_backend,
     check_counts_and_modes,
@@ -36,6 +35,7 @@ from pvf_gym.cli.benchmark import (
     resolve_by,
     run_with_progress,
 )
+from pvf_gym.cli.errors import usage_error
 
 
 def add_parser(sub: Any) -> None:
@@ -122,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
             designs.append((chosen, make_design(specs, chosen, modes, args.episodes, args.seed,
                                                 all_tasks=tasks)))  # fmt: skip
     except ValueError as exc:
-        _usage_error(str(exc))
+        usage_error("pvf sweep", str(exc))
 
     args.by = resolve_by(args.by, specs)
     out = args.out or Path("runs") / f"sweep-{dt.datetime.now():%Y%m%d-%H%M%S}"
@@ -138,7 +138,7 @@ def run(args: argparse.Namespace) -> int:
             if before is not None:
                 check_same_env_kwargs(before, job.env_kwargs, str(job.out))
     except ValueError as exc:
-        _usage_error(str(exc))
+        usage_error("pvf sweep", str(exc))
     out.mkdir(parents=True, exist_ok=True)
     write_json_atomic(out / "sweep.json", record)
     for job, (tasks, design) in zip(jobs, designs, strict=True):

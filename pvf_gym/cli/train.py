@@ -17,9 +17,8 @@ from __future__ import annotations
 
 import argparse
 import ast
-import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 from agents.limits import (
     DEFAULT_ARM_DAMPING_NS_PER_M,
@@ -27,6 +26,7 @@ from agents.limits import (
     DEFAULT_FORCE_LIMIT_N,
     DEFAULT_FORCE_RATE_N_PER_S,
 )
+from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
 
 
@@ -181,57 +181,24 @@ def run(args: argparse.Namespace) -> int:
     """Build the configuration, train, print where the model and its record are."""
     import json
 
-    import pvf_gym
     from agents.distributed import grid_requested, train_grid
-    from agents.training import TrainConfig, resume, train
+    from agents.training import resume, train
 
     if grid_requested(args):
         try:
             return train_grid(args, run)
         except ValueError as exc:
-            print(f"pvf train: {' '.join(str(exc).split())}", file=sys.stderr)
-            raise SystemExit(2) from exc
+            _usage_error(str(exc))
 
     if args.resume is None and args.algo is None:
-        raise SystemExit("pvf train: --algo is required (or --resume DIR)")
+        _usage_error("--algo is required (or --resume DIR)")
     if args.resume is not None:
         out = resume(args.resume, args.timesteps)
     else:
-        normalize = args.algo == "ppo" if args.normalize is None else args.normalize
-        name = "modes" if args.modes else args.assistance
-        config = TrainConfig(
-            algo=args.algo,
-            assistance=args.assistance,
-            timesteps=args.timesteps or 500_000,
-            seed=args.seed,
-            out=str(args.out or Path("runs") / f"{args.algo}_{name}"),
-            n_envs=args.n_envs,
-            vec_env=args.vec_env,
-            normalize=normalize,
-            env_kwargs=dict(args.env_kwarg),
-            max_episode_steps=args.max_episode_steps or pvf_gym.MAX_EPISODE_STEPS,
-            net_arch=args.net_arch or [],
-            hparams=dict(args.hparam),
-            checkpoint_freq=args.checkpoint_freq,
-            eval_freq=args.eval_freq,
-            eval_episodes=args.eval_episodes,
-            final_eval_episodes=args.final_eval_episodes,
-            final_eval_modes=args.final_eval_modes,
-            progress_bar=not args.no_progress,
-            modes=args.modes,
-            force_limit_n=args.force_limit,
-            delay_s=args.delay,
-            force_rate_n_per_s=args.force_rate,
-            curve_episodes=args.curve_episodes,
-            mode_weights=args.mode_weights,
-            arm_damping_ns_per_m=args.arm_damping,
-            pretrain_episodes=args.pretrain_episodes,
-            dagger_rounds=args.dagger_rounds,
-            pretrain_noise=args.pretrain_noise,
-            explore_std=args.explore_std,
-            critic_warmup_steps=args.critic_warmup_steps,
-            bc_weight=args.bc_weight,
-        )
+        try:
+            config = _config(args)
+        except ValueError as exc:
+            _usage_error(str(exc))
         out = train(config)
     meta = json.loads((out / "model.json").read_text())
     print(f"model: {out / 'model.zip'}  record: {out / 'model.json'}")
@@ -243,3 +210,50 @@ def run(args: argparse.Namespace) -> int:
                 f"time {r['mean_time_s']:5.2f} s  collisions {r['mean_collisions']:.2f} / trial"
             )
     return 0
+
+
+def _config(args: argparse.Namespace) -> Any:
+    """The :class:`~agents.training.TrainConfig` of the parsed flags (ValueError if invalid)."""
+    import pvf_gym
+    from agents.training import TrainConfig
+
+    normalize = args.algo == "ppo" if args.normalize is None else args.normalize
+    name = "modes" if args.modes else args.assistance
+    return TrainConfig(
+        algo=args.algo,
+        assistance=args.assistance,
+        timesteps=args.timesteps or 500_000,
+        seed=args.seed,
+        out=str(args.out or Path("runs") / f"{args.algo}_{name}"),
+        n_envs=args.n_envs,
+        vec_env=args.vec_env,
+        normalize=normalize,
+        env_kwargs=dict(args.env_kwarg),
+        max_episode_steps=args.max_episode_steps or pvf_gym.MAX_EPISODE_STEPS,
+        net_arch=args.net_arch or [],
+        hparams=dict(args.hparam),
+        checkpoint_freq=args.checkpoint_freq,
+        eval_freq=args.eval_freq,
+        eval_episodes=args.eval_episodes,
+        final_eval_episodes=args.final_eval_episodes,
+        final_eval_modes=args.final_eval_modes,
+        progress_bar=not args.no_progress,
+        modes=args.modes,
+        force_limit_n=args.force_limit,
+        delay_s=args.delay,
+        force_rate_n_per_s=args.force_rate,
+        curve_episodes=args.curve_episodes,
+        mode_weights=args.mode_weights,
+        arm_damping_ns_per_m=args.arm_damping,
+        pretrain_episodes=args.pretrain_episodes,
+        dagger_rounds=args.dagger_rounds,
+        pretrain_noise=args.pretrain_noise,
+        explore_std=args.explore_std,
+        critic_warmup_steps=args.critic_warmup_steps,
+        bc_weight=args.bc_weight,
+    )
+
+
+def _usage_error(message: str) -> NoReturn:
+    """A user error of this command (see :func:`pvf_gym.cli.errors.usage_error`)."""
+    usage_error("pvf train", message)
