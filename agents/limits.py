@@ -140,15 +140,45 @@ def _bounded(force: NDArray[np.float64], max_norm: float) -> NDArray[np.float64]
     return np.clip(force, -1.0, 1.0)
 
 
+class ModeDraw:
+    """The episode's assistance mode, drawn from ``modes`` (uniform or by ``mode_weights``).
+
+    One owner of the draw for the training wrapper and the native vector env's adapter
+    (:mod:`agents.vector`), so both draw the same modes from the same seeds: the generator
+    is seeded by the first ``draw(seed)`` with a seed and then carried across episodes.
+    """
+
+    def __init__(
+        self,
+        modes: list[str] | tuple[str, ...] | None = None,
+        mode_weights: list[float] | tuple[float, ...] | None = None,
+    ) -> None:
+        self.modes = tuple(modes) if modes else tuple(ASSISTANCE_MODES)
+        bad = [m for m in self.modes if m not in ASSISTANCE_MODES]
+        if bad:
+            raise ValueError(f"unknown modes {bad}; valid: {ASSISTANCE_MODES}")
+        weights = np.ones(len(self.modes)) if not mode_weights else np.asarray(mode_weights, float)
+        if weights.shape != (len(self.modes),) or not (weights >= 0).all() or weights.sum() <= 0:
+            raise ValueError(f"mode_weights {mode_weights} must be one weight >= 0 per mode")
+        self.mode_p = weights / weights.sum()
+        self._rng = np.random.default_rng()
+
+    def draw(self, seed: int | None = None) -> str:
+        """The next episode's mode (reseeding the generator first when ``seed`` is given)."""
+        if seed is not None:
+            self._rng = np.random.default_rng(seed)
+        return self.modes[int(self._rng.choice(len(self.modes), p=self.mode_p))]
+
+
 class HumanLimits(gym.Wrapper[Any, Any, Any, Any]):
     """Training wrapper: mode and task drawn per episode, delayed obs, limited force.
 
-    ``modes`` (default: all three) are drawn at each reset, uniformly or with
-    ``mode_weights`` (the unguided mode is the hardest and may need more episodes), with the wrapper's
-    own generator (seeded by the first ``reset(seed=...)``, so runs are reproducible);
-    the mode is set on the unwrapped env before its reset, which hands it to the
-    controller. ``info["assistance"]`` reports the episode's mode. The task is drawn by
-    the env (``task=None``) unless the reset options name one.
+    ``modes`` (default: all three) are drawn at each reset by a :class:`ModeDraw`,
+    uniformly or with ``mode_weights`` (the unguided mode is the hardest and may need more
+    episodes), seeded by the first ``reset(seed=...)``, so runs are reproducible, and
+    handed to the env as its ``assistance`` reset option (an ``assistance`` in the
+    caller's options wins over the draw). ``info["assistance"]`` reports the episode's mode.
+    The task is drawn by the env (``task=None``) unless the reset options name one.
     """
 
     def __init__(
@@ -160,28 +190,20 @@ class HumanLimits(gym.Wrapper[Any, Any, Any, Any]):
     ) -> None:
         super().__init__(env)
         self.limits = limits or Limits()
-        self.modes = tuple(modes) if modes else tuple(ASSISTANCE_MODES)
-        bad = [m for m in self.modes if m not in ASSISTANCE_MODES]
-        if bad:
-            raise ValueError(f"unknown modes {bad}; valid: {ASSISTANCE_MODES}")
-        weights = np.ones(len(self.modes)) if not mode_weights else np.asarray(mode_weights, float)
-        if weights.shape != (len(self.modes),) or not (weights >= 0).all() or weights.sum() <= 0:
-            raise ValueError(f"mode_weights {mode_weights} must be one weight >= 0 per mode")
-        self.mode_p = weights / weights.sum()
+        self.draws = ModeDraw(modes, mode_weights)
+        self.modes = self.draws.modes
         base = env.unwrapped
         self.state = LimitState(self.limits, float(base.dt), float(base.max_force))
-        self._rng = np.random.default_rng()
         self.mode = str(base.assistance)
 
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Draw the mode, reset the env, fill the delay FIFO with the first observation."""
-        if seed is not None:
-            self._rng = np.random.default_rng(seed)
-        self.mode = self.modes[int(self._rng.choice(len(self.modes), p=self.mode_p))]
-        self.env.unwrapped.assistance = self.mode
-        obs, info = self.env.reset(seed=seed, options=options)
+        # The env's own reset option sets the mode; one the caller passes wins over the draw.
+        opts = {"assistance": self.draws.draw(seed), **(options or {})}
+        self.mode = str(opts["assistance"])
+        obs, info = self.env.reset(seed=seed, options=opts)
         info["assistance"] = self.mode
         return self.state.reset(obs), info
 

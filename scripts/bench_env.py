@@ -79,11 +79,14 @@ def tick_microseconds(n_guides: int, repeats: int) -> float:
     nv = scene.model.nv
     jacp, jacr, M = np.zeros((3, nv)), np.zeros((3, nv)), np.zeros((nv, nv))
     means, jac, cov = np.zeros((n_guides, 3)), np.zeros((n_guides, 3)), np.zeros((n_guides, 3, 3))
+    minv_jt = np.zeros((6, nv))
     scene.wrist_jacobian(jacp, jacr)
     scene.mass_matrix(M)
+    scene.solve_mass(minv_jt[:3], jacp)
+    scene.solve_mass(minv_jt[3:], jacr)
     robot = RobotState(
         scene.wrist_position, scene.wrist_rotation, jacp, jacr, M, scene.gravity, scene.bias,
-        scene.data.qpos, scene.data.qvel, ctrl.torque_limits,
+        scene.data.qpos, scene.data.qvel, ctrl.torque_limits, minv_jt,
     )  # fmt: skip
     evaluation = GuideEval(means, jac, cov)
     args = (ctrl.params, robot, evaluation, ctrl.state, ctrl.outputs, ctrl.workspace)

@@ -230,9 +230,11 @@ def _inputs(case: dict, ctrl: ParallelGuideController) -> tuple:
     ctrl.state.weights[:] = case["weights"]
     ctrl.state.mode[ifc.M_FRESH] = int(case["fresh"])
     ctrl.state.tank[0] = case["tank"] if ctrl.tank_config.enabled else 0.0
+    jac = np.vstack([case["jacp"], case["jacr"]])
+    minv_jt = np.linalg.solve(case["M"], jac.T).T.copy()  # what mj_solveM gives the env
     robot = ifc.RobotState(
         case["x_r"], case["R"], case["jacp"], case["jacr"], case["M"], case["gravity"],
-        case["bias"], case["q"], case["qd"], np.asarray(case["limits"], float),
+        case["bias"], case["q"], case["qd"], np.asarray(case["limits"], float), minv_jt,
     )  # fmt: skip
     return robot, ifc.GuideEval(case["means"], case["jac"], case["cov"])
 

@@ -281,7 +281,7 @@ class _PlainGuides:
 def test_compiled_and_python_physics_loops_agree(mode: str) -> None:
     fast = CupboardEnv(assistance=mode, task="upper", guides="spline")
     slow = CupboardEnv(assistance=mode, task="upper", guides=_PlainGuides(fast.guides))
-    assert fast._compiled_guides is not None and slow._compiled_guides is None
+    assert fast.compiled and not slow.compiled
     op = StraightPushOperator(max_force=40.0)
     obs_f, info_f = fast.reset(seed=5)
     obs_s, info_s = slow.reset(seed=5)

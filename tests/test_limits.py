@@ -19,18 +19,38 @@ def _env(**kwargs: Any) -> HumanLimits:
     return HumanLimits(gym.make(pvf_gym.ENV_ID, max_episode_steps=40), **kwargs)
 
 
+class _Recorder(gym.Wrapper[Any, Any, Any, Any]):
+    """Keeps the env's own (undelayed) observations and the reset options it was given."""
+
+    def __init__(self, env: gym.Env[Any, Any]) -> None:
+        super().__init__(env)
+        self.seen: list[np.ndarray] = []
+        self.options: list[dict[str, Any] | None] = []
+
+    def reset(self, **kwargs: Any) -> Any:
+        obs, info = self.env.reset(**kwargs)
+        self.seen.append(obs.copy())
+        self.options.append(kwargs.get("options"))
+        return obs, info
+
+    def step(self, action: Any) -> Any:
+        out = self.env.step(action)
+        self.seen.append(out[0].copy())
+        return out
+
+
 def test_delay_shifts_observations_by_k_steps() -> None:
     """The wrapper's observation at step t is the raw one of step t - k (k = 8 at 0.15 s)."""
-    env = _env(limits=Limits(delay_s=0.15), modes=["multi"])
+    recorder = _Recorder(gym.make(pvf_gym.ENV_ID, max_episode_steps=40))
+    env = HumanLimits(recorder, limits=Limits(delay_s=0.15), modes=["multi"])
     k = env.state.delay
     assert k == 8
     obs, _ = env.reset(seed=1)
-    raw = [env.unwrapped._observe().copy()]
     seen = [obs]
     for _ in range(20):
         obs, *_ = env.step(np.array([0.5, 0.0, 0.2], dtype=np.float32))
-        raw.append(env.unwrapped._observe().copy())
         seen.append(obs)
+    raw = recorder.seen
     for t in range(len(seen)):
         np.testing.assert_array_equal(seen[t], raw[max(t - k, 0)])
     assert not np.array_equal(seen[-1], raw[-1])  # the push moved the wrist meanwhile
@@ -110,6 +130,22 @@ def test_modes_are_drawn_and_set_on_the_controller() -> None:
         assert info["assistance"] == mode
     assert set(seen) == {"none", "single", "multi"}
     assert all(len(tasks) == 2 for tasks in seen.values())  # the task is drawn too
+    env.close()
+
+
+def test_the_mode_reaches_the_env_as_its_reset_option_only() -> None:
+    """The drawn mode is the ``assistance`` reset option; the env's mode is never written."""
+    recorder = _Recorder(gym.make(pvf_gym.ENV_ID, assistance="multi", max_episode_steps=40))
+    env = HumanLimits(recorder, modes=["none", "single"])
+    for seed in range(6):
+        _, info = env.reset(seed=seed, options={"task": "upper"})
+        options = recorder.options[-1]
+        assert options == {"assistance": info["assistance"], "task": "upper"}
+        assert env.unwrapped.assistance == info["assistance"] == env.unwrapped.controller.mode
+    _, info = env.reset(options={"assistance": "multi"})  # the caller's option wins
+    assert info["assistance"] == "multi" == env.unwrapped.controller.mode
+    with pytest.raises(AttributeError, match="reset"):
+        env.unwrapped.assistance = "none"
     env.close()
 
 

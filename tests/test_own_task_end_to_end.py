@@ -37,7 +37,7 @@ def test_learned_named_guides_run_every_mode_and_task(library: Path) -> None:
             warnings.simplefilter("ignore")  # a, b, c match none of the scene's sites
             env = gym.make(pvf_gym.ENV_ID, assistance=mode, guides=str(library))
         assert env.unwrapped.tasks == ("a", "b", "c")
-        assert env.unwrapped._compiled_guides is not None  # the learned GMR runs compiled
+        assert env.unwrapped.compiled  # the learned GMR runs compiled
         for task in ("a", "b", "c"):
             obs, info = env.reset(seed=1, options={"task": task})
             for _ in range(5):

@@ -217,14 +217,20 @@ class ParallelGuideController:
         means: FloatArray,
         jacobians: FloatArray,
         covariances: FloatArray,
+        minv_jt: FloatArray | None = None,
     ) -> FloatArray:
         """Compute the motor torque for the state given, then advance the phases by dt.
 
         ``means``, ``jacobians`` and ``covariances`` must be the guide evaluation at the
-        current :attr:`phases`. Returns :attr:`torque` (u − g, clipped; the same array
-        every call).
+        current :attr:`phases`; ``minv_jt`` (6, nv) is M⁻¹ [J_p; J_r]ᵀ row by row, solved
+        here with numpy when not given (the env passes MuJoCo's). Returns :attr:`torque`
+        (u − g, clipped; the same array every call).
         """
-        robot = RobotState(x_r, R, jacp, jacr, M, gravity, bias, q, qd, self.torque_limits)
+        if minv_jt is None:
+            minv_jt = np.linalg.solve(M, np.vstack([jacp, jacr]).T).T.copy()
+        robot = RobotState(
+            x_r, R, jacp, jacr, M, gravity, bias, q, qd, self.torque_limits, minv_jt
+        )
         kernel.tick(
             self.params, robot, GuideEval(means, jacobians, covariances), self.state,
             self.outputs, self.workspace,

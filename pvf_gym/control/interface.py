@@ -77,7 +77,9 @@ class RobotState(NamedTuple):
 
     ``x_r`` (3,) wrist position, ``R`` (3, 3) wrist rotation, ``jacp``/``jacr`` (3, nv) wrist
     Jacobians, ``M`` (nv, nv) inertia, ``gravity`` (nv,) g(q), ``bias`` (nv,) g + C q̇ (read
-    only with Coriolis compensation), ``q``/``qd`` (nv,), ``torque_limits`` (nv,).
+    only with Coriolis compensation), ``q``/``qd`` (nv,), ``torque_limits`` (nv,), and
+    ``minv_jt`` (6, nv): M⁻¹ Jᵀ, one row per row of J = [J_p; J_r], which the env takes from
+    MuJoCo's own factorisation of M (``mj_solveM``) rather than factorising M again.
     """
 
     x_r: FloatArray
@@ -90,6 +92,7 @@ class RobotState(NamedTuple):
     q: FloatArray
     qd: FloatArray
     torque_limits: FloatArray
+    minv_jt: FloatArray
 
 
 class GuideEval(NamedTuple):

@@ -3,7 +3,8 @@
 The tick runs at every physics step (500 Hz), so its cost decides the env's speed. The numpy
 reference costs about 100 µs per tick in small-array overhead; this numba kernel does the
 same arithmetic in a few µs by looping over guides in compiled code, using closed-form 3×3
-inverses and in-place Cholesky factorisations for the 7×7 and 6×6 solves, and writing only
+inverses, M⁻¹ Jᵀ from MuJoCo's own factorisation of M, an in-place Cholesky factorisation
+for the 6×6 task-space solve, and writing only
 into arrays the caller preallocated. It takes the named tuples of :mod:`.interface`.
 ``error_model="numpy"`` makes a degenerate input give inf/NaN (which the env reports as a
 physics error) instead of raising mid-step. ``tests/test_control.py`` holds it equal to
@@ -249,28 +250,25 @@ def tick(
         dissipated += D_R * om[t] * om[t]
     e_ori = 0.5 * K_R * (3.0 - trace)
 
-    # Self-motion damper −D_q Nᵀ M q̇ = −D_q (M q̇ − Jᵀ Λ J q̇). With M = L Lᵀ and
-    # Y = L⁻¹ Jᵀ (forward substitution only), A = J M⁻¹ Jᵀ = Yᵀ Y, and Λ (J q̇) is one
-    # Cholesky solve with A; J q̇ = [ẋ_r, ω] is already known.
-    L_M = work[:nv, :nv]
-    Y = work[:nv, nv : nv + 6]
+    # Self-motion damper −D_q Nᵀ M q̇ = −D_q (M q̇ − Jᵀ Λ J q̇), Λ = (J M⁻¹ Jᵀ)⁻¹. MuJoCo
+    # has factorised M already, so robot.minv_jt holds M⁻¹ Jᵀ (a row per row of J) and
+    # A = J M⁻¹ Jᵀ is one product; Λ (J q̇) is one 6×6 Cholesky solve with A, and
+    # J q̇ = [ẋ_r, ω] is already known.
+    X = robot.minv_jt
     ntau = work[:nv, nv + 8]
     A = work[nv : nv + 6, :6]
     L_A = work[nv : nv + 6, 6:12]
     six = work[nv : nv + 6, 12]
     six_sol = work[nv : nv + 6, 13]
-    _cholesky(robot.M, L_M)
-    for t in range(6):
-        for r in range(nv):
-            acc = jacp[t, r] if t < 3 else jacr[t - 3, r]
-            for m in range(r):
-                acc -= L_M[r, m] * Y[m, t]
-            Y[r, t] = acc / L_M[r, r]
     for t in range(6):
         for u_ in range(t + 1):
             acc = 0.0
-            for r in range(nv):
-                acc += Y[r, t] * Y[r, u_]
+            if t < 3:
+                for r in range(nv):
+                    acc += jacp[t, r] * X[u_, r]
+            else:
+                for r in range(nv):
+                    acc += jacr[t - 3, r] * X[u_, r]
             A[t, u_] = acc
             A[u_, t] = acc
         A[t, t] += TASK_INERTIA_REG

@@ -20,8 +20,9 @@ from pvf_gym.control import ControllerGains, ParallelGuideController, TankConfig
 from pvf_gym.control.interface import GuideEval, RobotState
 from pvf_gym.conventions import DEFAULT_FRAME_SKIP, DEFAULT_MAX_FORCE, OBS_SIZE
 from pvf_gym.envs import markers
-from pvf_gym.envs.observe import O_GOAL_DIST, O_SUCCESS, O_TO_GO, O_TRACKING, observe
-from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_compiled, simulate_python
+from pvf_gym.envs.core import R_TOTAL, BatchItem, RewardWeights, StepCore
+from pvf_gym.envs.observe import O_TRACKING
+from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_python
 from pvf_gym.envs.reference import ReferencePath
 from pvf_gym.envs.reset_options import check_qvel, reach_hint, unreachable_message
 from pvf_gym.envs.snapshot import copy_state
@@ -29,11 +30,10 @@ from pvf_gym.envs.tasks import Task, arm_reach, check_workspace, resolve_tasks
 from pvf_gym.envs.viewer import HumanViewer, camera_id, check_display
 from pvf_gym.guides import GuideSet, load_guides
 from pvf_gym.guides.compiled import compile_guides
-from pvf_gym.jit import bound_entry_point
 from pvf_gym.paths import asset_path
 from pvf_gym.scene import CupboardScene
 from pvf_gym.scene.limits import joint_speed_limits, speed_units
-from pvf_gym.scene.mujoco_log import WarningCatcher, counter_text
+from pvf_gym.scene.mujoco_log import counter_text
 from pvf_gym.scene.native import mujoco_functions
 
 FloatArray = NDArray[np.float64]
@@ -43,6 +43,7 @@ DEFAULT_GUIDES = {"spline": "spline_guides.json", "learned": "cupboard_guides.np
 # guide forces of 700 N/m over metres); observations are clipped to them.
 OBS_BOUNDS = np.array([2.0] * 3 + [10.0] * 3 + [2.0] * 3 + [4.0] * 3 + [50.0] * 3)
 _RAIL_SAMPLES = 201
+RESET_OPTIONS = ("assistance", "task", "wrist_position", "qvel")
 
 
 class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
@@ -118,6 +119,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     on each joint and zero velocity. The orientation and posture held during the episode
     are those of the start. Each cart starts at the point of its rail nearest the wrist.
     With `task=None` the intended task is drawn at each reset. `reset(options=...)` takes
+    `assistance` (the episode's mode, `"none"`, `"single"` or `"multi"`; the kwarg is the
+    default, and `env.unwrapped.assistance` reads the current one from the controller),
     `task`, `wrist_position` (start there by IK, orientation held; a point the IK cannot
     reach with that orientation is refused with the reachable range) and `qvel` (nv,),
     within the arm's joint speed limits (the scene file's numeric `joint_speed_limits`; the
@@ -145,7 +148,9 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     path, identical in all modes), `collision` (bool: any cupboard contact during this
     step), `n_collisions` (int: collision events — transitions into contact, checked at
     500 Hz — since reset), `guide_probabilities` (N,) and `guide_phases` (N,) (in "none"
-    mode the values the multi controller would compute, unapplied), `operator_force` (3,)
+    mode the values the multi controller would compute, unapplied), `guide_weights` (N,)
+    (the weight applied to each guide's spring-damper: p_i in "multi", one-hot in
+    "single", zeros in "none"), `operator_force` (3,)
     and `assistance_force` (3,) in N, `success` (bool), `lyapunov` (V of eq. 12 with M from
     `mj_fullM` and the applied weights), `energy` (the storage H = V + the orientation and
     posture springs' potentials, J), `tank_energy` (T of the energy tank, J; 0 when the tank
@@ -159,7 +164,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
 
     | kwarg | default | meaning |
     |---|---|---|
-    | `assistance` | `"multi"` | `"none"` (gravity compensation), `"single"` (the task's guide, p = 1), `"multi"` (all guides, weighted) |
+    | `assistance` | `"multi"` | the default mode of each episode (reset option `assistance` overrides it): `"none"` (gravity compensation), `"single"` (the task's guide, p = 1), `"multi"` (all guides, weighted) |
     | `task` | `None` | a task name (the guides' names, `env.unwrapped.tasks`), or `None` to draw one per reset |
     | `guides` | `None` | `None` (the shipped default), `"spline"`, `"learned"`, a file path, or a `GuideSet` |
     | `max_force` | 40.0 | operator force at action 1, N |
@@ -192,11 +197,22 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     first `reset` raises `gymnasium.error.ResetNeeded`. `env.unwrapped.model` and
     `env.unwrapped.data` are the `MjModel` and `MjData`, as in every Gymnasium MuJoCo env.
 
+    ## Vector Envs
+
+    `gym.make_vec("pvf_gym/Cupboard-v0", num_envs=N)` builds the native vector env
+    (`pvf_gym.envs.vector.CupboardVectorEnv`): the copies step in one compiled call through
+    the same step core as this env (`pvf_gym.envs.core`), so each copy is bit for bit this
+    env. Reset options may be given per copy (`assistance` and `task` as lists,
+    `wrist_position` and `qvel` as rows), `reset_mask` resets some copies, and
+    `render_mode="rgb_array"` renders one frame per copy. `vectorization_mode="sync"` or
+    `"async"` gives Gymnasium's own vector envs of this env.
+
     ## Version History
 
     * v0: initial release. Since then, and still v0 (no release was published): the
       controller compensates g(q) only and is passive (rotational spring, self-motion and
-      wrist dampers, optional energy tank); `info` gained `energy` and `tank_energy`.
+      wrist dampers, optional energy tank); `info` gained `energy`, `tank_energy` and
+      `guide_weights`; the mode became a reset option (`assistance`).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -253,7 +269,9 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             effort_weight=effort_weight, render_mode=render_mode, width=width, height=height,
             camera=camera, xml_file=xml_file, show_guides=show_guides,
         )  # fmt: skip
-        self.assistance = check_mode(assistance)
+        # The kwarg is only the default of reset's "assistance" option: the episode's mode
+        # itself lives once, in the controller's state (see the ``assistance`` property).
+        self._default_assistance = check_mode(assistance)
         self.scene = CupboardScene(xml_file)
         if render_mode is not None and render_mode not in self.metadata["render_modes"]:
             raise ValueError(
@@ -310,7 +328,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             self.scene.torque_limits,
             self.scene.dt,
             gains,
-            mode=self.assistance,
+            mode=self._default_assistance,
             frozen_phases=frozen_phases,
             coriolis_compensation=coriolis_compensation,
             tank=TankConfig(bool(energy_tank), tank_min, tank_max, tank_initial),
@@ -323,15 +341,13 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._jacp = np.zeros((3, nv))
         self._jacr = np.zeros((3, nv))
         self._M = np.zeros((nv, nv))
+        self._minv_jt = np.zeros((6, nv))
         self._means = np.zeros((n, 3))
         self._jac_vm = np.zeros((n, 3))
         self._cov = np.zeros((n, 3, 3))
         self._force = np.zeros(3)
         self._obs32 = np.zeros(OBS_SIZE, dtype=np.float32)
         self._measures = np.zeros(4)
-        self._warnings = 0
-        self._mujoco_warnings = WarningCatcher()
-        self._physics_warning = ""
         self._goal = np.zeros(3)
         self._place = np.zeros(3)
         self._compiled_guides = compile_guides(self.guides)
@@ -345,23 +361,11 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._robot = RobotState(
             data.site_xpos[site], data.site_xmat[site].reshape(3, 3), self._jacp, self._jacr,
             self._M, self.scene.gravity, self.scene.bias, data.qpos, data.qvel,
-            self.controller.torque_limits,
+            self.controller.torque_limits, self._minv_jt,
         )  # fmt: skip
         self._guide_eval = GuideEval(self._means, self._jac_vm, self._cov)
         self._loop_args = self._compiled_loop_args()
-        self._simulate_compiled = (
-            bound_entry_point(simulate_compiled, (self.frame_skip, *self._loop_args))
-            if self._loop_args
-            else simulate_compiled
-        )
         self._observe_args = {t: self._bind_observe_args(t) for t in self.tasks}
-        self._observe_kernel = bound_entry_point(observe, self._observe_args[self.tasks[0]])
-        c = self.controller
-        self._info_views = (
-            self.scene.data.site_xpos[self.scene.wrist_site_id], c.probabilities,
-            c.evaluated_phases, c.assistance_force,
-            self.scene.data.site_xpos[self.scene.object_site_id], c.outputs.vector,
-        )  # fmt: skip
 
         self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
         bounds = OBS_BOUNDS.astype(np.float32)
@@ -369,7 +373,12 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._renderer: mujoco.Renderer | None = None
         self._viewer: HumanViewer | None = None
         self._current_task = self.tasks[0]
-        self._last_obs = np.zeros(OBS_SIZE, dtype=np.float32)
+        weights = RewardWeights(
+            self.progress_weight, self.success_bonus, self.collision_penalty,
+            self.contact_penalty, self.effort_weight, self.max_force,
+        )  # fmt: skip
+        # The step itself (rewards, success, counters, physics errors, info) is the core's.
+        self.core = StepCore([self], self.tasks, n, weights)
         # The episode counters exist only from reset on; step refuses to run before it.
         self._needs_reset = True
 
@@ -385,6 +394,15 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         copy_state(self, clone, memo)
         return clone
 
+    def __setstate__(self, state: dict[str, Any]) -> None:
+        """Unpickle as ``EzPickle`` does (a fresh env from the kwargs), then own its step core.
+
+        ``EzPickle`` builds a new env and takes over its attributes, so the step core would
+        still step that other object.
+        """
+        EzPickle.__setstate__(self, state)
+        self.core.copies[0] = self
+
     @property
     def model(self) -> mujoco.MjModel:
         """The MuJoCo model (``self.scene.model``), named as in Gymnasium's MuJoCo envs."""
@@ -396,24 +414,41 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         return self.scene.data
 
     # ------------------------------------------------------------------ episode
+    @property
+    def assistance(self) -> str:
+        """The episode's assistance mode, read from the controller's state (its one holder).
+
+        Set it per episode with ``reset(options={"assistance": ...})``; the ``assistance``
+        kwarg is the default for resets without that option.
+        """
+        return self.controller.mode
+
+    @assistance.setter
+    def assistance(self, value: str) -> None:
+        raise AttributeError(
+            "CupboardEnv.assistance is read-only: set the episode's mode with "
+            f"env.reset(options={{'assistance': {value!r}}})"
+        )
+
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Start an episode.
 
-        ``options`` may hold ``task`` (overrides the kwarg for this episode),
-        ``wrist_position`` (3,) (the arm starts there by IK, with the start orientation
-        held) and ``qvel`` (nv,) initial joint velocities: the settling and stability
-        trials start from such states.
+        ``options`` may hold ``assistance`` (the episode's mode; the kwarg is the default),
+        ``task`` (overrides the kwarg for this episode), ``wrist_position`` (3,) (the arm
+        starts there by IK, with the start orientation held) and ``qvel`` (nv,) initial joint
+        velocities: the settling and stability trials start from such states.
         """
         super().reset(seed=seed)
         self._needs_reset = True  # until this reset has succeeded
         opts = options or {}
-        unknown = set(opts) - {"task", "wrist_position", "qvel"}
+        unknown = set(opts) - set(RESET_OPTIONS)
         if unknown:
             raise ValueError(
-                f"unknown reset options {sorted(unknown)}; valid: task, wrist_position, qvel"
+                f"unknown reset options {sorted(unknown)}; valid: {', '.join(RESET_OPTIONS)}"
             )
+        mode = check_mode(opts.get("assistance", self._default_assistance))
         task = opts.get("task", self.task)
         if task is None:
             task = self.tasks[int(self.np_random.integers(len(self.tasks)))]
@@ -422,7 +457,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._current_task = task
         self._goal[:] = self._tasks[task].goal
         self._place[:] = self._tasks[task].place
-        self.controller.set_mode(self.assistance, self._tasks[task].guide)
+        self.controller.set_mode(mode, self._tasks[task].guide)
 
         noise = self.np_random.uniform(
             -self.reset_noise_scale, self.reset_noise_scale, self.scene.nq
@@ -447,102 +482,97 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         x0 = self.scene.wrist_position
         self.controller.reset(self.scene.home_qpos, hold, self._nearest_phases(x0))
         self._force[:] = 0.0
-        self._n_collisions = 0
-        self._needs_reset = False
         self._contact_state[0] = int(self.scene.in_collision())
-        self._warnings = self.scene.warning_count()
-        self._physics_warning = ""
         self._tick()
-        obs = self._observe()
-        self._to_go = self._measures[O_TO_GO] + self._measures[O_TRACKING]
-        info = self._info(collided=bool(self._contact_state[0]), success=False, physics_error=False)
-        info.update(
-            reward_progress=0.0, reward_success=0.0, reward_collision=0.0, reward_effort=0.0
-        )
+        self.core.begin(0)
+        self._needs_reset = False
         if self.render_mode == "human":
             self.render()
-        return obs, info
+        return self.core.buffers.obs[0].copy(), self.core.info(0)
 
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
-        """Hold the operator's force for ``frame_skip`` physics steps, controller at each."""
+        """Hold the operator's force for ``frame_skip`` physics steps, controller at each.
+
+        The step's arithmetic (clipping, rewards, success, physics errors, info) is the step
+        core's (:mod:`pvf_gym.envs.core`), shared with the native vector env.
+        """
         if self._needs_reset:
             raise ResetNeeded("CupboardEnv: call reset() before step()")
         act = np.asarray(action, dtype=np.float64)
         if act.shape != (3,):
             raise ValueError(f"action must have shape (3,), got {act.shape}")
-        # Plain floats: three scalars are checked and clipped faster than by numpy calls.
+        # Plain floats: three scalars are checked faster than by numpy calls.
         a = act.tolist()
         if not (math.isfinite(a[0]) and math.isfinite(a[1]) and math.isfinite(a[2])):
             raise ValueError(f"action must be finite, got {a}")
-        a = [min(max(v, -1.0), 1.0) for v in a]
-        self._force[:] = (a[0] * self.max_force, a[1] * self.max_force, a[2] * self.max_force)
-        effort = a[0] * a[0] + a[1] * a[1] + a[2] * a[2]
-
-        with self._mujoco_warnings:
-            new_collisions, collided, warnings = self._simulate()
-        # MuJoCo checks every state and acceleration; a bad one raises a warning counter
-        # (and MuJoCo resets the data), so a rise in the counters is the physics error.
-        physics_error = warnings > self._warnings
-        self._warnings = warnings
-        self._physics_warning = self._mujoco_warnings.take()
-        if physics_error:
-            if not self._physics_warning:
-                w = self.scene.data.warning
-                self._physics_warning = counter_text(w.number, w.lastinfo)
-            # Restart from home so every reported number is finite, and return the last
-            # good observation.
-            obs = self._last_obs.copy()
-            self.scene.reset(qpos=self.scene.home_qpos)
-            x0 = self.scene.wrist_position
-            self.controller.reset(
-                self.scene.home_qpos, self.controller.R_des, self._nearest_phases(x0)
-            )
-            self._tick()
-            self._warnings = self.scene.warning_count()
-            self._observe()
-        else:
-            obs = self._observe()
-
-        measures = self._measures
-        remaining = measures[O_TO_GO] + measures[O_TRACKING]
-        progress = 0.0 if physics_error else self._to_go - remaining
-        self._to_go = remaining
-        success = (not physics_error) and bool(measures[O_SUCCESS])
-        rewards = {
-            "reward_progress": self.progress_weight * progress,
-            "reward_success": self.success_bonus if success else 0.0,
-            "reward_collision": -self.collision_penalty * new_collisions
-            - (self.contact_penalty if collided else 0.0),
-            "reward_effort": -self.effort_weight * effort,
-        }
-        info = self._info(collided, success, physics_error)
-        info.update(rewards)
+        core = self.core
+        b = core.buffers
+        b.actions[0] = act
+        core.step(self.frame_skip)
+        info = core.info(0)
         if self.render_mode == "human":
             self.render()
-        return obs, float(sum(rewards.values())), bool(success or physics_error), False, info
+        terminated = info["success"] or info["physics_error"]
+        return b.obs[0].copy(), float(b.rewards[0, R_TOTAL]), terminated, False, info
+
+    # ------------------------------------------------------------------ the step core's copy
+    @property
+    def compiled(self) -> bool:
+        """Whether the physics loop runs compiled: the guides have a compiled form."""
+        return self._compiled_guides is not None
+
+    def kernel_arguments(self, task: str) -> BatchItem:
+        """The bound arguments of the step core's kernels for episodes of ``task``.
+
+        Views into this env's ``mjData`` and controller buffers, valid for the env's life;
+        the step core (:mod:`pvf_gym.envs.core`) of this env or of a vector env over it
+        steps the env through them.
+        """
+        return BatchItem(tuple(self._loop_args), tuple(self._observe_args[task]),
+                         self.controller.outputs)  # fmt: skip
+
+    def episode_start(self) -> tuple[str, FloatArray, bool, int]:
+        """The episode the last reset began: task, goal, contact at the start, warning count."""
+        return (
+            self._current_task, self._goal.copy(), bool(self._contact_state[0]),
+            self.scene.warning_count(),
+        )  # fmt: skip
+
+    def simulate_in_python(self, force: FloatArray) -> tuple[int, bool, int]:
+        """``frame_skip`` physics steps under ``force`` (N) through the Python bindings.
+
+        The loop of :func:`~pvf_gym.envs.physics.simulate_python`, for guide sets without a
+        compiled form. Returns (new collision events, any contact, MuJoCo's warning count).
+        """
+        scene = self.scene
+        self._force[:] = force
+        new, collided = simulate_python(
+            self.frame_skip, scene.data, lambda: scene.apply_wrist_force(self._force),
+            scene.step1, scene.step2, scene.in_collision, self._tick,
+            self.controller.torque, self._contact_state,
+        )  # fmt: skip
+        return new, collided, scene.warning_count()
+
+    def restart_from_home(self) -> int:
+        """Restart at the home pose after a physics error, so every reported number is finite.
+
+        MuJoCo has already reset its data; the controller keeps its held orientation, the
+        carts start nearest the wrist. Returns the warning count after the restart.
+        """
+        self.scene.reset(qpos=self.scene.home_qpos)
+        x0 = self.scene.wrist_position
+        self.controller.reset(self.scene.home_qpos, self.controller.R_des, self._nearest_phases(x0))
+        self._tick()
+        return self.scene.warning_count()
+
+    def warning_text(self) -> str:
+        """MuJoCo's warnings of this env's data in MuJoCo's words, from its counters."""
+        w = self.scene.data.warning
+        return counter_text(w.number, w.lastinfo)
 
     # ------------------------------------------------------------------ physics
-    def _simulate(self) -> tuple[int, bool, int]:
-        """Run ``frame_skip`` physics steps (see :mod:`pvf_gym.envs.physics`).
-
-        Returns (new collision events, whether the arm touched the cupboard this step,
-        MuJoCo's warning count after the steps).
-        """
-        if self._compiled_guides is None:
-            scene = self.scene
-            new, collided = simulate_python(
-                self.frame_skip, scene.data, lambda: scene.apply_wrist_force(self._force),
-                scene.step1, scene.step2, scene.in_collision, self._tick,
-                self.controller.torque, self._contact_state,
-            )  # fmt: skip
-            warnings = scene.warning_count()
-        else:
-            new, collided, warnings = self._simulate_compiled(self.frame_skip, *self._loop_args)
-        self._n_collisions += new
-        return new, collided, warnings
-
     def _compiled_loop_args(self) -> tuple[Any, ...]:
         """Everything :func:`simulate_compiled` takes after ``n_steps``, bound once.
 
@@ -554,7 +584,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             return ()
         mj = MujocoHandles(
             scene.model._address, data._address, fn.step1, fn.step2, fn.full_m, fn.jac_site,
-            scene.wrist_site_id, scene.contact_sensor_adr,
+            fn.solve_m, scene.wrist_site_id, scene.contact_sensor_adr,
         )  # fmt: skip
         io = LoopArrays(
             data.ctrl, data.qfrc_applied, data.sensordata, self._force,
@@ -571,11 +601,13 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         scene = self.scene
         scene.wrist_jacobian(self._jacp, self._jacr)
         scene.mass_matrix(self._M)
+        scene.solve_mass(self._minv_jt[:3], self._jacp)
+        scene.solve_mass(self._minv_jt[3:], self._jacr)
         self.guides.evaluate_into(self.controller.phases, self._means, self._jac_vm, self._cov)
         r = self._robot
         self.controller.tick(
             r.x_r, r.R, r.jacp, r.jacr, r.M, r.gravity, r.bias, r.q, r.qd,
-            self._means, self._jac_vm, self._cov,
+            self._means, self._jac_vm, self._cov, r.minv_jt,
         )  # fmt: skip
 
     def _nearest_phases(self, x: FloatArray) -> FloatArray:
@@ -584,12 +616,6 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         return np.array([grid[int(np.argmin(np.linalg.norm(r - x, axis=1)))] for r in self._rails])
 
     # ------------------------------------------------------------------ outputs
-    def _observe(self) -> NDArray[np.float32]:
-        """Compute the observation and the step's measures (``self._measures``)."""
-        self._observe_kernel(*self._observe_args[self._current_task])
-        self._last_obs = self._obs32.copy()
-        return self._last_obs.copy()
-
     def _bind_observe_args(self, task: str) -> tuple[Any, ...]:
         """The arguments of :func:`observe` for episodes of ``task``, bound once."""
         c, scene = self.controller, self.scene
@@ -599,31 +625,6 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             1.0 / self.max_force, OBS_BOUNDS, self.success_tolerance, self.success_speed,
             *self._references[task].arrays, self._obs32, self._measures,
         )  # fmt: skip
-
-    def _info(self, collided: bool, success: bool, physics_error: bool) -> dict[str, Any]:
-        """The documented info terms for the state after :meth:`_observe` (all copies)."""
-        x, p, s, f_res, obj, vec = self._info_views
-        return {
-            "ee_position": x.copy(),
-            "goal_position": self._goal.copy(),
-            "task": self._current_task,
-            "tracking_error": float(self._measures[O_TRACKING]),
-            "collision": bool(collided),
-            "n_collisions": int(self._n_collisions),
-            "guide_probabilities": p.copy(),
-            "guide_phases": s.copy(),
-            "operator_force": self._force.copy(),
-            "assistance_force": f_res.copy(),
-            "success": bool(success),
-            "lyapunov": self.controller.lyapunov,
-            "energy": self.controller.energy,
-            "tank_energy": self.controller.tank_energy,
-            "physics_error": bool(physics_error),
-            "physics_warning": self._physics_warning,
-            "object_position": obj.copy(),
-            "distance_to_goal": float(self._measures[O_GOAL_DIST]),
-            "torque_saturated": bool(vec[6]),
-        }
 
     @property
     def tasks(self) -> tuple[str, ...]:

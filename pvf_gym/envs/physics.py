@@ -50,6 +50,7 @@ class MujocoHandles(NamedTuple):
     step2: int
     full_m: int
     jac_site: int
+    solve_m: int
     site: int
     contact_adr: int
 
@@ -113,6 +114,11 @@ def simulate_compiled(
             mj.jac_site, (m, d, robot.jacp.ctypes.data, robot.jacr.ctypes.data, mj.site)
         )
         native.call_ppp(mj.full_m, (m, d, robot.M.ctypes.data))
+        # M⁻¹ Jᵀ for the self-motion damper, from the factorisation mj_step1 just made.
+        x = robot.minv_jt.ctypes.data
+        native.call_ppppi(mj.solve_m, (m, d, x, robot.jacp.ctypes.data, 3))
+        native.call_ppppi(mj.solve_m, (m, d, x + 3 * 8 * robot.minv_jt.shape[1],
+                                       robot.jacr.ctypes.data, 3))  # fmt: skip
         evaluate_compiled(
             packed.kind, packed.spline_intervals, packed.spline_breaks, packed.spline_coeffs,
             packed.spline_var, packed.gmr_counts, packed.gmr_params,

@@ -12,9 +12,10 @@ original. A fresh env has its own such bindings, so only values are copied, in p
   and sensor arrays, mocap bodies): into the existing buffers, so every view stays valid;
 * the controller's state, outputs and workspace (phases, weights, tank, held orientation and
   posture, mode, the last tick's results);
+* the step core's episode state (:meth:`~pvf_gym.envs.core.StepCore.copy_from`: counters,
+  the last observation and step results, the task);
 * every numpy array and every plain value (bool, int, float, str) the env holds itself
-  (measures, goal, contact state, collision count, warning count, the reset flag), and its
-  random generator.
+  (measures, goal, contact state, the reset flag), and its random generator.
 
 Generic over the env's attributes on purpose: state a later change adds to the env as an
 array or a plain value is carried without a change here.
@@ -42,6 +43,7 @@ def copy_state(src: CupboardEnv, dst: CupboardEnv, memo: dict[int, Any] | None =
         for x, y in zip(mine, theirs, strict=True):
             np.copyto(y, x)
     np.copyto(b.workspace, a.workspace)
+    dst.core.copy_from(src.core)
     own = dst.__dict__
     for key, value in src.__dict__.items():
         if isinstance(value, np.ndarray) and key in own and own[key].shape == value.shape:

@@ -355,6 +355,14 @@ class CupboardScene:
         """Write the dense joint-space inertia matrix M(q) (nv, nv), e.g. for eq. (12)."""
         mujoco.mj_fullM(self.model, self.data, out)
 
+    def solve_mass(self, out: FloatArray, rhs: FloatArray) -> None:
+        """``out`` = M⁻¹ ``rhs`` row by row, with MuJoCo's factorisation of M (``mj_solveM``).
+
+        Valid after ``mj_step1`` or ``mj_forward``, which factorise M anyway; ``rhs`` and
+        ``out`` are (n, nv) C-contiguous.
+        """
+        mujoco.mj_solveM(self.model, self.data, out, rhs)
+
     def apply_wrist_force(self, force: FloatArray) -> None:
         """Replace ``qfrc_applied`` by J_pᵀ F of a world-frame force F (N) at the wrist point.
 

@@ -35,6 +35,9 @@ class MujocoFunctions(NamedTuple):
     """``void mj_fullM(const mjModel* m, mjData* d, mjtNum* dst)`` (MuJoCo 4 signature)"""
     jac_site: int
     """``void mj_jacSite(m, d, mjtNum* jacp, mjtNum* jacr, int site)``"""
+    solve_m: int
+    """``void mj_solveM(const mjModel* m, mjData* d, mjtNum* x, const mjtNum* y, int n)``:
+    x = M⁻¹ y for ``n`` row vectors, with the factorisation ``mj_step1`` already made"""
 
 
 def _library_path() -> Path:
@@ -58,7 +61,7 @@ def mujoco_functions() -> MujocoFunctions:
         return int(value)
 
     return MujocoFunctions(
-        *(address(n) for n in ("mj_step1", "mj_step2", "mj_fullM", "mj_jacSite"))
+        *(address(n) for n in ("mj_step1", "mj_step2", "mj_fullM", "mj_jacSite", "mj_solveM"))
     )
 
 
@@ -93,4 +96,4 @@ call_pp = _void_caller("pp")
 call_ppp = _void_caller("ppp")
 """mj_fullM."""
 call_ppppi = _void_caller("ppppi")
-"""mj_jacSite."""
+"""mj_jacSite, mj_solveM."""
