@@ -155,8 +155,6 @@ class TrainConfig:
             raise ValueError(f"unknown assistance {self.assistance!r}; valid: {ASSISTANCE_MODES}")
         if self.vec_env not in ("subproc", "dummy", "native"):
             raise ValueError(f"unknown vec_env {self.vec_env!r}; valid: subproc, dummy, native")
-        if self.vec_env == "native" and self.modes:
-            raise ValueError("vec_env 'native' steps bare envs; --modes needs subproc or dummy")
         bad = [m for m in self.final_eval_modes + self.modes if m not in ASSISTANCE_MODES]
         if bad:
             raise ValueError(f"unknown modes {bad}; valid: {ASSISTANCE_MODES}")
@@ -327,8 +325,11 @@ def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
     if kind == "native":
         from agents.vector import native_vec_env
 
-        return VecMonitor(native_vec_env(n_envs, config.env_kwargs, config.max_episode_steps),
-                          info_keywords=("is_success",))  # fmt: skip
+        native = native_vec_env(
+            n_envs, config.env_kwargs, config.max_episode_steps, config.modes,
+            config.limits(), config.mode_weights,
+        )  # fmt: skip
+        return VecMonitor(native, info_keywords=("is_success",))
     venv = SubprocVecEnv(fns) if kind == "subproc" and n_envs > 1 else DummyVecEnv(fns)
     return VecMonitor(venv, info_keywords=("is_success",))
 

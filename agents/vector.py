@@ -10,8 +10,15 @@ limit ended it; so the vector env runs in ``AutoresetMode.SAME_STEP``.
 Only finished copies get their full info dict (with ``is_success``, the key SB3's
 ``VecMonitor`` and callbacks read); the others get ``{}``: SB3's algorithms read infos
 only at episode ends, and building N dicts per step would cost more than the physics
-saves. The copies are plain ``CupboardEnv`` objects without per-copy wrappers, so a
-``--modes`` run (the ``HumanLimits`` wrapper) cannot use it.
+saves.
+
+A ``--modes`` run (``modes`` given) does per copy what :class:`~agents.limits.HumanLimits`
+does per env: a :class:`~agents.limits.ModeDraw` draws each episode's mode, handed to the
+copy as its ``assistance`` reset option, and a :class:`~agents.limits.LimitState` delays the
+observations and limits the force. The vector env then runs with autoreset disabled, and
+the adapter resets finished copies itself (Gymnasium's ``reset_mask``) with their newly
+drawn modes. Observations, rewards and dones equal ``DummyVecEnv`` of ``HumanLimits``-wrapped
+envs (``tests/test_native_training.py``).
 """
 
 from __future__ import annotations
@@ -23,29 +30,55 @@ import numpy as np
 from gymnasium.vector import AutoresetMode
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices
 
+from agents.limits import Limits, LimitState, ModeDraw
 from pvf_gym.envs.vector import CupboardVectorEnv, info_value
 
 
 class NativeVecEnv(VecEnv):
-    """``num_envs`` copies of ``Cupboard-v0`` (``**env_kwargs``) as one SB3 ``VecEnv``."""
+    """``num_envs`` copies of ``Cupboard-v0`` (``**env_kwargs``) as one SB3 ``VecEnv``.
+
+    With ``modes`` each copy draws its mode per episode and acts under ``limits`` (the
+    module docstring); without, the copies run the env's own mode, unlimited.
+    """
 
     def __init__(
-        self, num_envs: int, env_kwargs: dict[str, Any], max_episode_steps: int | None
+        self,
+        num_envs: int,
+        env_kwargs: dict[str, Any],
+        max_episode_steps: int | None,
+        modes: list[str] | None = None,
+        limits: Limits | None = None,
+        mode_weights: list[float] | None = None,
     ) -> None:
+        self.limited = bool(modes)
+        mode = AutoresetMode.DISABLED if self.limited else AutoresetMode.SAME_STEP
         self.venv = CupboardVectorEnv(
-            num_envs=num_envs, max_episode_steps=max_episode_steps,
-            autoreset_mode=AutoresetMode.SAME_STEP, **env_kwargs,
+            num_envs=num_envs, max_episode_steps=max_episode_steps, autoreset_mode=mode,
+            **env_kwargs,
         )  # fmt: skip
         super().__init__(
             num_envs, self.venv.single_observation_space, self.venv.single_action_space
         )
         self._actions = np.zeros((num_envs, 3), np.float32)
+        first = self.venv.envs[0]
+        self.draws = [ModeDraw(modes, mode_weights) for _ in range(num_envs)] if modes else []
+        self.states = (
+            [LimitState(limits or Limits(), first.dt, first.max_force) for _ in range(num_envs)]
+            if modes
+            else []
+        )
+        self.modes = [first.assistance] * num_envs
 
     def reset(self) -> np.ndarray:
         """Reset every copy with the seeds given to :meth:`seed` (then forgotten, as in SB3)."""
         seeds = [s if s is None else int(s) for s in self._seeds]
-        options = self._options[0] if self._options and self._options[0] else None
-        obs, _ = self.venv.reset(seed=seeds, options=options)
+        options = dict(self._options[0]) if self._options and self._options[0] else {}
+        if self.limited:
+            self.modes = [draw.draw(seed) for draw, seed in zip(self.draws, seeds, strict=True)]
+            options = {"assistance": list(self.modes), **options}
+        obs, _ = self.venv.reset(seed=seeds, options=options or None)
+        if self.limited:
+            obs = np.stack([state.reset(o) for state, o in zip(self.states, obs, strict=True)])
         self._reset_seeds()
         self._reset_options()
         return obs
@@ -55,18 +88,37 @@ class NativeVecEnv(VecEnv):
         self._actions = np.asarray(actions)
 
     def step_wait(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
-        """One batched step; finished copies are already reset (same-step autoreset)."""
+        """One batched step; finished copies come back already reset."""
+        if self.limited:
+            return self._step_limited()
         obs, rewards, terminated, truncated, info = self.venv.step(self._actions)
         dones = terminated | truncated
         infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
         for i in np.flatnonzero(dones):
-            final = info["final_info"]
-            row = {k: info_value(v[i]) for k, v in final.items() if not k.startswith("_")}
-            row["is_success"] = bool(row["success"])
-            row["terminal_observation"] = info["final_obs"][i]
-            row["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
-            infos[i] = row
+            infos[i] = _final_row(info["final_info"], i, info["final_obs"][i], terminated, truncated)
         return obs, rewards.astype(np.float32), dones, infos
+
+    def _step_limited(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, list[dict[str, Any]]]:
+        """A step of a ``--modes`` run: limited forces in, delayed observations out."""
+        applied = np.stack(
+            [state.limit(a) for state, a in zip(self.states, self._actions, strict=True)]
+        )
+        obs, rewards, terminated, truncated, info = self.venv.step(applied)
+        dones = terminated | truncated
+        seen = np.stack([state.observe(o) for state, o in zip(self.states, obs, strict=True)])
+        infos: list[dict[str, Any]] = [{} for _ in range(self.num_envs)]
+        for i in np.flatnonzero(dones):
+            infos[i] = _final_row(info, i, seen[i].copy(), terminated, truncated)
+            infos[i]["assistance"] = self.modes[i]
+        if dones.any():
+            for i in np.flatnonzero(dones):
+                self.modes[i] = self.draws[i].draw()
+            fresh, _ = self.venv.reset(
+                options={"reset_mask": dones, "assistance": list(self.modes)}
+            )
+            for i in np.flatnonzero(dones):
+                seen[i] = self.states[i].reset(fresh[i])
+        return seen, rewards.astype(np.float32), dones, infos
 
     def close(self) -> None:
         """Stop the vector env's threads and close its copies."""
@@ -100,8 +152,25 @@ class NativeVecEnv(VecEnv):
         return [None] * self.num_envs
 
 
+def _final_row(
+    info: dict[str, Any], i: int, last_obs: np.ndarray, terminated: np.ndarray,
+    truncated: np.ndarray,
+) -> dict[str, Any]:
+    """Copy i's info at its episode's end, with the keys SB3 reads there."""
+    row = {k: info_value(v[i]) for k, v in info.items() if not k.startswith("_")}
+    row["is_success"] = bool(row["success"])
+    row["terminal_observation"] = last_obs
+    row["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
+    return row
+
+
 def native_vec_env(
-    num_envs: int, env_kwargs: dict[str, Any], max_episode_steps: int | None
+    num_envs: int,
+    env_kwargs: dict[str, Any],
+    max_episode_steps: int | None,
+    modes: list[str] | None = None,
+    limits: Limits | None = None,
+    mode_weights: list[float] | None = None,
 ) -> NativeVecEnv:
     """The training vector env of ``pvf train --vec-env native`` (see the module docstring)."""
-    return NativeVecEnv(num_envs, env_kwargs, max_episode_steps)
+    return NativeVecEnv(num_envs, env_kwargs, max_episode_steps, modes, limits, mode_weights)
