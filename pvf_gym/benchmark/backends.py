@@ -26,6 +26,7 @@ import multiprocessing
 import os
 import sys
 import time
+import traceback
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -47,6 +48,79 @@ WorkItem = tuple[int, EpisodeSpec]
 """An episode to run: the index of its job (env-kwargs set, output folder) and its spec."""
 WorkResult = tuple[int, EpisodeKey, dict[str, Any]]
 """A finished episode: its job index, its key and its ``episodes.csv`` row."""
+
+
+@dataclass(frozen=True)
+class EpisodeFailure:
+    """What a worker sends back in place of a row when an episode raised.
+
+    A plain record of strings and numbers rather than the exception itself: any exception
+    of a user's operator crosses a process pool or Ray intact this way (a custom class need
+    not unpickle in the driver, and Ray does not wrap it in its own error), and the driver
+    can say in one line which episode failed, where and how. ``step`` is the env step whose
+    action was being computed or applied (1 = the first), 0 in ``reset``, None while
+    building the operator or the env; ``source`` is ``"operator"`` or ``"env"``.
+    """
+
+    job: int
+    operator: str
+    task: str
+    mode: str
+    episode: int
+    seed: int
+    step: int | None
+    source: str
+    error_type: str
+    message: str
+    traceback: str
+
+    def describe(self) -> str:
+        """One line: who raised what, in which episode and at which step."""
+        what = f"{self.error_type}: {' '.join(self.message.split())}".rstrip(": ")
+        who = (f"operator {self.operator!r}" if self.source == "operator"
+               else f"the env (with operator {self.operator!r})")  # fmt: skip
+        when = ("while being built" if self.step is None
+                else "in reset" if self.step == 0 else f"at step {self.step}")  # fmt: skip
+        return (f"{who} raised {what} {when} of task {self.task!r}, mode {self.mode!r}, "
+                f"episode {self.episode} (seed {self.seed})")  # fmt: skip
+
+
+class EpisodeError(RuntimeError):
+    """An episode raised inside a worker: :meth:`EpisodeFailure.describe` plus where the
+    finished episodes are. A user's error (their operator, their env kwargs), reported on one
+    line; :attr:`failure` keeps the worker's traceback for ``--debug``."""
+
+    def __init__(self, failure: EpisodeFailure, kept: str | None = None) -> None:
+        self.failure = failure
+        tail = (f"; the finished episodes are kept in {kept}: rerun the same command to "
+                "resume") if kept else ""  # fmt: skip
+        super().__init__(failure.describe() + tail)
+
+
+class _Watched:
+    """An operator that knows the step it is at and whether the error was its own.
+
+    Wraps the user's operator for one episode: counts the calls (the env step each action
+    is for) and flags when an exception leaves the operator rather than the env.
+    """
+
+    def __init__(self, operator: Any) -> None:
+        self.operator = operator
+        self.step = 0
+        self.inside = False
+
+    def reset(self, seed: int | None = None) -> None:
+        self.step = 0
+        self.inside = True
+        self.operator.reset(seed=seed)
+        self.inside = False
+
+    def __call__(self, obs: Any, info: dict[str, Any]) -> Any:
+        self.step += 1
+        self.inside = True
+        action = self.operator(obs, info)
+        self.inside = False
+        return action
 
 
 class BackendError(ValueError):
@@ -126,19 +200,44 @@ class EpisodeWorker:
             self.ops[name] = op
         return op
 
-    def run(self, item: WorkItem) -> WorkResult:
-        """Run one episode and return its row."""
+    def run(self, item: WorkItem) -> WorkResult | EpisodeFailure:
+        """Run one episode and return its row, or an :class:`EpisodeFailure` if it raised.
+
+        Any exception of the operator or the env (Ctrl-C aside) is caught here, in the
+        worker, with its step and traceback, so every backend reports it the same way.
+        """
         job, spec = item
-        log = run_episode(
-            self._env(job, spec.mode), self._operator(spec.user), seed=spec.seed, task=spec.task
-        )
+        watched: _Watched | None = None
+        source = "env"
+        try:
+            env = self._env(job, spec.mode)
+            source = "operator"
+            watched = _Watched(self._operator(spec.user))
+            source = "episode"
+            log = run_episode(env, watched, seed=spec.seed, task=spec.task)
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # noqa: BLE001 - a user's code may raise anything
+            if source == "episode":
+                source = "operator" if watched is not None and watched.inside else "env"
+            return EpisodeFailure(
+                job, spec.user, spec.task, spec.mode, spec.episode, spec.seed,
+                None if watched is None else watched.step, source,
+                type(exc).__name__, str(exc),
+                "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
+            )  # fmt: skip
         row = {"user": spec.user, "task": spec.task, "mode": spec.mode, "episode": spec.episode,
                "seed": spec.seed, **episode_measures(log, spec.mode)}  # fmt: skip
         return job, spec.key, row
 
-    def run_many(self, items: Sequence[WorkItem]) -> list[WorkResult]:
-        """Run a chunk of episodes in order (one Ray call for several episodes)."""
-        return [self.run(item) for item in items]
+    def run_many(self, items: Sequence[WorkItem]) -> list[WorkResult | EpisodeFailure]:
+        """Run a chunk of episodes in order (one Ray call for several), up to a failure."""
+        results: list[WorkResult | EpisodeFailure] = []
+        for item in items:
+            results.append(self.run(item))
+            if isinstance(results[-1], EpisodeFailure):
+                break
+        return results
 
 
 @dataclass
@@ -151,7 +250,9 @@ class RunStats:
     episodes: int = 0
 
 
-OnResult = Callable[[WorkResult], None]
+OnResult = Callable[[WorkResult | EpisodeFailure], None]
+"""The driver's callback for each episode back from a worker: it records a row, and raises
+:class:`EpisodeError` for a failure (which stops the run; the rows before it are kept)."""
 
 
 # ---------------------------------------------------------------------------- local
@@ -168,7 +269,7 @@ def _local_warm_up(item: WorkItem) -> tuple[int, float]:
     return _LOCAL["worker"].warm_up(item)
 
 
-def _local_run(item: WorkItem) -> WorkResult:
+def _local_run(item: WorkItem) -> WorkResult | EpisodeFailure:
     return _LOCAL["worker"].run(item)
 
 
@@ -200,7 +301,7 @@ def run_local(
         # is full, and a process that takes two reports once (keyed by pid).
         warm = [pool.submit(_local_warm_up, todo[0]) for _ in range(workers)]
         stats.startup_s = [t - asked for t in dict(f.result() for f in warm).values()]
-        pending: set[Future[WorkResult]] = set()
+        pending: set[Future[WorkResult | EpisodeFailure]] = set()
         queue = list(reversed(todo))
         while queue or pending:
             while queue and len(pending) < 2 * workers:

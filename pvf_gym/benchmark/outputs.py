@@ -15,7 +15,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
-from pvf_gym.benchmark.report import plot_figure, table_markdown
+from pvf_gym.benchmark.report import main_table_lines, paper_tasks, plot_figure, table_markdown
 from pvf_gym.benchmark.results import read_episodes
 from pvf_gym.benchmark.runner import write_json
 from pvf_gym.benchmark.stats import STATS_FORMAT_VERSION, compare, summarise
@@ -36,19 +36,32 @@ def split_by_group(
     return {g: sel for g, sel in split.items() if sel}
 
 
-def write_outputs(out: Path, seed: int, title: str, groups: Mapping[str, str] | None = None) -> str:
+def write_outputs(
+    out: Path,
+    seed: int,
+    title: str,
+    groups: Mapping[str, str] | None = None,
+    verbose: bool = True,
+) -> str:
     """Read ``out/episodes.csv`` and write the four reports; returns the table's markdown.
 
     ``groups`` maps operator names to groups for per-operator reports; None pools them.
+    ``verbose`` False returns only the main table (per group), the part worth a terminal;
+    ``table.md`` always holds everything.
     """
     rows = read_episodes(out / "episodes.csv")
-    design = out / "design.json"
-    tasks = json.loads(design.read_text()).get("tasks") if design.is_file() else None
+    design_path = out / "design.json"
+    design = json.loads(design_path.read_text()) if design_path.is_file() else {}
+    tasks = design.get("tasks")
+    # The paper's values only where its tasks are (the shipped cupboard): see paper_tasks.
+    all_tasks = tasks or list(dict.fromkeys(r["task"] for r in rows))
+    paper = paper_tasks(all_tasks, design.get("env_kwargs"), design.get("env_id"))
     if groups is None:
         summary = summarise(rows, tasks)
         stats = compare(rows, seed=seed, tasks=tasks)
         table = table_markdown(summary, stats, title)
-        plot_figure({"": summary}, out / "figure.png", title)
+        brief = "\n".join(main_table_lines(summary, title))
+        plot_figure({"": summary}, out / "figure.png", title, paper)
     else:
         split = split_by_group(rows, groups)
         summaries = {g: summarise(sel, tasks) for g, sel in split.items()}
@@ -61,9 +74,13 @@ def write_outputs(out: Path, seed: int, title: str, groups: Mapping[str, str] | 
             table_markdown(summaries[g], stat_sets[g], f"{title}: operator group {g}")
             for g in split
         )
-        plot_figure(summaries, out / "figure.png", title)
+        brief = "\n".join(
+            line for g in split
+            for line in main_table_lines(summaries[g], f"{title}: operator group {g}")
+        )  # fmt: skip
+        plot_figure(summaries, out / "figure.png", title, paper)
     write_json(out / "summary.json", summary)
     write_json(out / "stats.json", stats)
     with atomic_write(out / "table.md") as fh:
         fh.write(table)
-    return table
+    return table if verbose else brief

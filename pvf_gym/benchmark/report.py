@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,28 +21,65 @@ PAPER_FIG4 = {
 """Means read from the text of Raiola et al. 2015, Section VI.B, per mode (none, single,
 multi). The paper numbers its tasks 1 and 2 without saying which shelf each is."""
 
+SHIPPED_SCENE = "cupboard.xml"
+"""The two-shelf cupboard: the only shipped scene whose tasks are the paper's two shelves."""
 
-def paper_tasks(tasks: Sequence[str]) -> dict[str, str]:
-    """Which of our tasks each paper task is drawn at: the population calibration's mapping.
 
-    ``scripts/calibrate_population.py`` chose it (and recorded it in the shipped
-    ``population.json``) from the unassisted results alone; without that file, or for tasks
-    it does not name, the paper's tasks go to ours in order.
+def is_shipped_cupboard(env_kwargs: Mapping[str, Any], env_id: str | None = None) -> bool:
+    """True when a run's env is the shipped two-shelf cupboard with a shipped guide library.
+
+    The paper's Fig. 4 measured two shelves of one cupboard; its values say nothing about
+    another scene (``xml_file``), about a user's own library (``guides``, whose tasks are
+    other motions even where they share a name) or about another registered env.
+    """
+    from pvf_gym import ENV_ID
+    from pvf_gym.envs.cupboard import DEFAULT_GUIDES
+    from pvf_gym.paths import asset_path
+
+    if env_id not in (None, ENV_ID):
+        return False
+    xml, guides = env_kwargs.get("xml_file"), env_kwargs.get("guides")
+    if xml is not None and not _same_file(xml, asset_path(SHIPPED_SCENE)):
+        return False
+    if guides is None or guides in DEFAULT_GUIDES:
+        return True
+    shipped = [asset_path(name) for name in DEFAULT_GUIDES.values()]
+    return isinstance(guides, str) and any(_same_file(guides, path) for path in shipped)
+
+
+def _same_file(given: Any, shipped: Path) -> bool:
+    """``given`` (a path as a run recorded it) is the shipped file ``shipped``."""
+    try:
+        return Path(str(given)).resolve() == shipped.resolve()
+    except (OSError, RuntimeError):
+        return False
+
+
+def paper_tasks(
+    tasks: Sequence[str], env_kwargs: Mapping[str, Any] | None, env_id: str | None = None
+) -> dict[str, str]:
+    """Paper task → our task at which its Fig. 4 values are drawn; empty where they mean nothing.
+
+    Only on the shipped two-shelf cupboard (:func:`is_shipped_cupboard`), and only with the
+    mapping ``scripts/calibrate_population.py`` chose from the unassisted results and
+    recorded in the shipped ``population.json`` (Task 1 → lower, Task 2 → upper), when the
+    run has both of those tasks. ``env_kwargs`` None (a run whose env is unknown) gets none.
+    Never by task order: a user's ``high``, ``left``, ``low`` are not the paper's shelves.
     """
     import json
 
     from pvf_gym.paths import asset_path
 
+    if env_kwargs is None or not is_shipped_cupboard(env_kwargs, env_id):
+        return {}
     try:
         mapping = json.loads(asset_path("population.json").read_text())["calibration"][
             "task_mapping"
         ]
     except (FileNotFoundError, KeyError, ValueError):
-        mapping = {}
+        return {}
     chosen = {paper: ours for ours, paper in mapping.items() if ours in tasks}
-    if len(chosen) == len(PAPER_FIG4["time_s"]):
-        return chosen
-    return dict(zip(PAPER_FIG4["time_s"], tasks, strict=False))
+    return chosen if set(chosen) == set(PAPER_FIG4["time_s"]) else {}
 
 
 ROWS = (
@@ -75,8 +112,12 @@ def _fmt_p(p: float) -> str:
     return f"{p:.2g}" if p >= 1e-4 else "<1e-4"
 
 
-def table_markdown(summary: dict[str, Any], stats: dict[str, Any], title: str) -> str:
-    """Mean ± std per task × mode (Fig. 4 layout), then the paired comparisons."""
+def main_table_lines(summary: dict[str, Any], title: str) -> list[str]:
+    """The main table: mean ± std per task × mode (Fig. 4 layout) and the episodes per cell.
+
+    What ``pvf benchmark`` prints; the statistics follow it in ``table.md`` only
+    (:func:`table_markdown`), or on stdout with ``--verbose``.
+    """
     groups = summary["groups"]
     tasks = list(groups)
     modes = [m for m in ASSISTANCE_MODES if any(m in groups[t] for t in tasks)]
@@ -87,7 +128,12 @@ def table_markdown(summary: dict[str, Any], stats: dict[str, Any], title: str) -
         cells = [_cell(groups[t].get(m, {}).get(key), scale) for t in tasks for m in modes]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     n = {t: {m: groups[t][m]["time_s"]["n"] for m in modes if m in groups[t]} for t in tasks}
-    lines += ["", f"Episodes per cell: {n}.", ""]
+    return [*lines, "", f"Episodes per cell: {n}.", ""]
+
+
+def table_markdown(summary: dict[str, Any], stats: dict[str, Any], title: str) -> str:
+    """The main table (:func:`main_table_lines`), then the paired comparisons and models."""
+    lines = main_table_lines(summary, title)
     lines += ["## Paired comparisons", "",
               f"Paired on {stats['pairing']}. Δ = b − a with a {stats['ci']}; "
               f"p-values adjusted by {stats['multiple_comparisons']}.", "",
@@ -123,12 +169,21 @@ def mixed_model_lines(mixed: dict[str, Any] | None) -> list[str]:
     """The ``table.md`` section of the mixed models: one row per task × measure × effect."""
     if not mixed:
         return []
-    lines = ["", "## Mixed models (random intercept per user)", "",
-             f"{mixed['model']}. Effect = mean of b − mean of a, adjusted for the users; "
-             f"{mixed['ci']}.", "",
-             "| task | measure | a → b | effect [95% CI] | p | user SD |",
-             "|---|---|---|---|---|---|"]  # fmt: skip
+    lines = ["", "## Mixed models (random intercept per user)", ""]
+    reasons = {fit["reason"] if not fit["estimable"] else None
+               for measures in mixed["tasks"].values() for fit in measures.values()}  # fmt: skip
+    if len(reasons) == 1 and None not in reasons:
+        # One reason for every task and measure (one operator: a single user): one line.
+        return [*lines, f"Not estimable for any task or measure: {reasons.pop()}."]
+    lines += [f"{mixed['model']}. Effect = mean of b − mean of a, adjusted for the users; "
+              f"{mixed['ci']}.", "",
+              "| task | measure | a → b | effect [95% CI] | p | user SD |",
+              "|---|---|---|---|---|---|"]  # fmt: skip
     for task, measures in mixed["tasks"].items():
+        why = {fit.get("reason") for fit in measures.values()}
+        if len(why) == 1 and not any(fit["estimable"] for fit in measures.values()):
+            lines.append(f"| {task} | every measure | – | not estimable: {why.pop()} | | |")
+            continue
         for measure, fit in measures.items():
             label = MEASURE_NAMES[measure]
             if not fit["estimable"]:
@@ -143,15 +198,22 @@ def mixed_model_lines(mixed: dict[str, Any] | None) -> list[str]:
     return lines
 
 
-def plot_figure(facets: dict[str, dict[str, Any]], path: Path, title: str) -> Path:
+def plot_figure(
+    facets: dict[str, dict[str, Any]],
+    path: Path,
+    title: str,
+    paper: Mapping[str, str] | None = None,
+) -> Path:
     """Bars per mode for each task: time, tracking error, collisions, effort (± std).
 
     ``facets`` maps a row label to a summary: one row of panels per operator group, or a
-    single row labelled "" for the pooled run.
+    single row labelled "" for the pooled run. ``paper`` (from :func:`paper_tasks`) maps
+    each paper task to the task its Fig. 4 values are drawn at, as black diamonds; empty
+    or None draws none and names the paper nowhere.
     """
     fig, axes = plt.subplots(len(facets), 4, figsize=(15, 3.8 * len(facets)), squeeze=False)
     for row_axes, (label, summary) in zip(axes, facets.items(), strict=True):
-        _plot_row(row_axes, summary["groups"])
+        _plot_row(row_axes, summary["groups"], paper or {})
         if label:
             row_axes[0].set_title(f"operator group: {label}", loc="left", fontsize=10)
     axes[0][0].legend(fontsize=8, loc="upper right")
@@ -162,7 +224,7 @@ def plot_figure(facets: dict[str, dict[str, Any]], path: Path, title: str) -> Pa
     return path
 
 
-def _plot_row(axes: Any, groups: dict[str, Any]) -> None:
+def _plot_row(axes: Any, groups: dict[str, Any], paper: Mapping[str, str]) -> None:
     """One row of the four panels for one summary's task × mode groups."""
     tasks = list(groups)
     modes = [m for m in ASSISTANCE_MODES if any(m in groups[t] for t in tasks)]
@@ -184,16 +246,17 @@ def _plot_row(axes: Any, groups: dict[str, Any]) -> None:
             ]
             ax.bar(x + (j - (len(modes) - 1) / 2) * width, means, width, yerr=stds, capsize=3,
                    color=MODE_COLOURS[mode], label=MODE_LABELS[mode])  # fmt: skip
-        if key in PAPER_FIG4:
-            placed = paper_tasks(tasks)
-            legend = "paper: " + ", ".join(f"{p} at {o}" for p, o in placed.items())
-            for n, (paper, values) in enumerate(PAPER_FIG4[key].items()):
-                if paper not in placed:
+        placed = {p: o for p, o in paper.items() if o in tasks}
+        if key in PAPER_FIG4 and placed:
+            legend: str | None = "paper: " + ", ".join(f"{p} at {o}" for p, o in placed.items())
+            for paper_task, values in PAPER_FIG4[key].items():
+                if paper_task not in placed:
                     continue
-                k = list(tasks).index(placed[paper])
+                k = list(tasks).index(placed[paper_task])
                 for j, mode in enumerate(modes):
                     ax.plot(k + (j - (len(modes) - 1) / 2) * width, values[ASSISTANCE_MODES.index(mode)],
-                            "kD", ms=5, label=legend if (n, j) == (0, 0) else None)  # fmt: skip
+                            "kD", ms=5, label=legend)  # fmt: skip
+                    legend = None
         ax.set_xticks(x, tasks)
         ax.set_ylabel(label)
         # Every measure is >= 0; an all-zero panel (no collisions) keeps a readable 0-1 axis.

@@ -23,6 +23,8 @@ from pvf_gym.benchmark.backends import (
     BACKENDS,
     THREAD_VARS,
     BackendError,
+    EpisodeError,
+    EpisodeFailure,
     RayConnection,
     RunStats,
     connect_ray,
@@ -41,7 +43,8 @@ from pvf_gym.benchmark.operator import check_operator
 from pvf_gym.benchmark.results import EpisodeFile, EpisodeKey
 from pvf_gym.files import write_json_atomic
 
-__all__ = ["THREAD_VARS", "Job", "check_env", "pin_threads", "run_design", "run_jobs"]
+__all__ = ["THREAD_VARS", "EpisodeError", "Job", "check_env", "pin_threads", "run_design",
+           "run_jobs"]  # fmt: skip
 
 
 def check_operators(operators: Sequence[OperatorSpec]) -> None:
@@ -120,7 +123,9 @@ def run_design(
     benchmark sets itself are refused (:func:`~pvf_gym.benchmark.design.check_env_kwargs`).
     ``on_episode`` is called after each finished episode (for a progress bar). A
     KeyboardInterrupt cancels the pending episodes, keeps the finished rows and returns
-    False. ``backend`` is ``local`` or ``ray`` (see :mod:`pvf_gym.benchmark.backends`).
+    False. An exception inside an episode (the operator's or the env's, any type) stops the
+    run the same way and is raised as one :class:`EpisodeError` naming the operator, task,
+    mode, episode, seed and step. ``backend`` is ``local`` or ``ray`` (see :mod:`pvf_gym.benchmark.backends`).
     """
     done, _ = run_jobs([Job(out, design, env_kwargs or {})], operators, workers, on_episode,
                        backend, ray_address)  # fmt: skip
@@ -182,7 +187,9 @@ def _run_jobs(
                 )
             todo += [(j, spec) for spec in job.design if spec.key not in results.done()]
 
-        def record(result: tuple[int, EpisodeKey, dict[str, Any]]) -> None:
+        def record(result: tuple[int, EpisodeKey, dict[str, Any]] | EpisodeFailure) -> None:
+            if isinstance(result, EpisodeFailure):
+                raise EpisodeError(result, str(files[result.job].path))
             j, key, row = result
             files[j].append(key, row)
             if on_episode:

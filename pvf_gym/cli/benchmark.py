@@ -13,7 +13,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from pvf_gym.benchmark.backends import BackendError, import_ray
+from pvf_gym.benchmark.backends import BackendError, EpisodeError, import_ray
 from pvf_gym.benchmark.design import (
     EpisodeSpec,
     OperatorSpec,
@@ -39,6 +39,9 @@ def add_parser(sub: Any) -> None:
     """Register the ``benchmark`` subcommand."""
     p = sub.add_parser("benchmark", help="three-mode comparison: table, figure, statistics")
     add_design_arguments(p, DEFAULT_OPERATORS)
+    p.add_argument("--verbose", action="store_true",
+                   help="print all of table.md (paired comparisons, mixed models, verdicts); "
+                   "by default only the main table and where the files are")  # fmt: skip
     p.set_defaults(func=run)
 
 
@@ -96,6 +99,8 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
         "are parsed, anything else or a quoted value is a string); repeatable",
     )
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
+    p.add_argument("--debug", action="store_true",
+                   help="when an episode raises, print the traceback as well as the one line")  # fmt: skip
 
 
 def add_backend_arguments(p: argparse.ArgumentParser) -> None:
@@ -345,9 +350,15 @@ def run_with_progress(
     except BackendError as exc:
         bar.close()
         _usage_error(str(exc))
+    except EpisodeError as exc:
+        bar.close()
+        debug = getattr(args, "debug", False)
+        if debug:
+            print(exc.failure.traceback, end="", file=sys.stderr)
+        usage_error(f"pvf {args.command}", f"{exc}" + ("" if debug else " (--debug shows the traceback)"))
     except ValueError as exc:
         bar.close()
-        raise SystemExit(f"pvf {args.command}: {exc}") from exc
+        usage_error(f"pvf {args.command}", str(exc))
     bar.close()
     return complete, time.perf_counter() - start, already
 
@@ -417,8 +428,8 @@ def run(args: argparse.Namespace) -> int:
         f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
     )
     groups = operator_groups(specs) if args.by == "operator" else None
-    table = write_outputs(out, args.seed, title, groups=groups)
-    print(table)
+    verbose = getattr(args, "verbose", False)
+    print(write_outputs(out, args.seed, title, groups=groups, verbose=verbose))
     workers = (
         _count(args.workers or os.cpu_count() or 1, "worker")
         if args.workers or args.backend != "ray"
@@ -428,4 +439,8 @@ def run(args: argparse.Namespace) -> int:
         f"{len(design) - already} episodes run in {seconds:.1f} s with {workers} "
         f"({args.backend}); outputs in {out}/"
     )
+    if not verbose:
+        print(f"statistics (paired comparisons, mixed models) in {out / 'table.md'} and "
+              "stats.json; figure.png, summary.json, episodes.csv beside them (--verbose "
+              "prints them here)")  # fmt: skip
     return 0

@@ -207,8 +207,11 @@ def write_combined(
         for label, (rows, _) in zip(labels, loaded, strict=True):
             for row in rows:
                 fh.write(format_row({**row, "user": f"{label}/{row['user']}"}))
+    # One env for all sources: keep its kwargs, so the report knows the scene (report.py).
+    kwargs = [json.dumps(d.get("env_kwargs"), sort_keys=True) for _, d in loaded]
+    common = {"env_kwargs": loaded[0][1].get("env_kwargs")} if len(set(kwargs)) == 1 else {}
     write_json_atomic(out / "design.json", {
-        "kind": "compare", "tasks": tasks,
+        "kind": "compare", "tasks": tasks, **common,
         "sources": [{"label": g, "folder": str(f), "kind": d.get("kind", "benchmark")}
                     for g, f, (_, d) in zip(labels, folders, loaded, strict=True)],
     })  # fmt: skip
