@@ -83,16 +83,11 @@ class ScriptedPerson:
 
     def go(self, fields: dict[str, str]) -> None:
         """Drag the hand along the waypoints, one segment after the other."""
-        from pvf_gym.envs.scripted_mouse import drag_pixels
-        from pvf_gym.envs.viewer import camera_id, project
+        from pvf_gym.envs.scripted_mouse import drag_hand
 
         env = self.env(fields["mode"])
         _, info = env.reset(seed=int(fields["seed"]), options={"task": fields["task"]})
         u = env.unwrapped
-        model, data = u.scene.model, u.scene.data
-        camera = camera_id(model, u.camera)
-        _, _, width, height = self.mouse.geometry()
-        hand = info["ee_position"].copy()
         goal = u.task_goal(fields["task"])
         shoot = (
             self.shots is not None
@@ -100,15 +95,10 @@ class ScriptedPerson:
             and fields["practice"] == "0"
             and not (self.shots / "viewer.png").exists()
         )
-        for point in self.waypoints(hand, goal):
-            vertical, horizontal = drag_pixels(model, data, camera, hand, point - hand, height)
-            for motion, shifted in ((vertical, False), (horizontal, True)):
-                if abs(motion[0]) + abs(motion[1]) < 2.0:
-                    continue
-                at = project(model, data, camera, hand, width, height)
-                self.mouse.drag(at, motion, horizontal=shifted, steps=10, step_delay=0.02,
-                                hold=0.3)  # fmt: skip
-            hand = point
+        for point in self.waypoints(info["ee_position"].copy(), goal):
+            # The headless copy's hand stands where the window's will be after this drag.
+            drag_hand(self.mouse, env, point, steps=10, step_delay=0.02, hold=0.3)
+            u.scene.place_hand(point)
             time.sleep(0.5)
             if shoot:
                 self.screenshot(self.shots / "viewer.png")

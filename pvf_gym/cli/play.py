@@ -29,7 +29,11 @@ from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
 
 DEVICES = ("mouse", "keyboard")
-MODE_TEXT = {"none": "no guides", "single": "the task's guide", "multi": "all guides"}
+MODE_TEXT = {"none": "none", "single": "the task's", "multi": "all"}
+"""The overlay's ``guides`` line per mode block. Status values stay short (at most
+:data:`STATUS_WIDTH` characters): the panel widens with its longest line, and at 853 px a
+longer one ran under the centred prompt ("2/3: the task's guide" was clipped)."""
+STATUS_WIDTH = 10
 RESULT_SECONDS = 1.5
 
 
@@ -216,7 +220,8 @@ def run_block(args: argparse.Namespace, env: Any, trials: list[Any], block: int,
         if not trial.practice:
             k_recorded += 1
         viewer.extra_status = [
-            ("block", f"{block + 1}/{n_blocks}: {MODE_TEXT[trial.mode]}"),
+            ("block", f"{block + 1}/{n_blocks}"),
+            ("guides", MODE_TEXT[trial.mode]),
             ("trial", "practice" if trial.practice else f"{k_recorded}/{n_recorded}"),
         ]
         head = f"Put the box on the {trial.task} shelf"

@@ -652,7 +652,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             return
         carts = self._means.copy()
         p = self.controller.probabilities
-        markers.add_guides(scn, self._drawn_rails, carts, p, self._goal)
+        shown = markers.visible_guides(self.assistance, len(self._rails), self.controller.active)
+        markers.add_guides(scn, self._drawn_rails, carts, p, self._goal, shown)
 
     def render(self) -> NDArray[np.uint8] | None:
         """``rgb_array``: an (height, width, 3) image; ``human``: update the viewer window."""
@@ -676,13 +677,20 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         return self._viewer
 
     def _overlay(self) -> list[tuple[str, str]]:
-        """The viewer's status lines: mode, task, time, each guide's p, error, hand force."""
+        """The viewer's status lines: mode, task, time, each visible guide's p, error, force.
+
+        Only the guides the mode shows (none unassisted, the task's in "single") have a
+        line, and the tracking error (the distance to the task's guide) only where a guide
+        is shown: unassisted, it would point the person at the hidden guide.
+        """
         p = self.controller.probabilities
+        names = self.guides.names
+        shown = markers.visible_guides(self.assistance, len(names), self.controller.active)
+        error = [("tracking error", f"{100.0 * self._measures[O_TRACKING]:.1f} cm")] if shown else []
         return [
             ("mode", self.assistance), ("task", self._current_task),
             ("time", f"{self.scene.data.time:.2f} s"),
-            *((f"p({name})", f"{p[i]:.2f}") for i, name in enumerate(self.guides.names)),
-            ("tracking error", f"{100.0 * self._measures[O_TRACKING]:.1f} cm"),
+            *((f"p({names[i]})", f"{p[i]:.2f}") for i in shown), *error,
             ("operator force", f"{np.linalg.norm(self._force):.1f} N"),
         ]  # fmt: skip
 

@@ -109,15 +109,36 @@ def add_sphere(
     )
 
 
+def visible_guides(mode: str, n_guides: int, active: int) -> list[int]:
+    """The guides a person may see in assistance ``mode``: the one owner of that rule.
+
+    ``"none"`` is the unassisted condition of a user study: no guide acts, so none is shown
+    (a rail or a probability would guide the person by eye); ``"single"`` shows the one
+    guide that acts, the task's (``active``); any other mode shows every guide.
+    """
+    if mode == "none":
+        return []
+    if mode == "single":
+        return [active]
+    return list(range(n_guides))
+
+
 def add_guides(
     scene: mujoco.MjvScene,
     rails: list[FloatArray],
     carts: FloatArray,
     probabilities: FloatArray,
     goal: FloatArray | None = None,
+    shown: list[int] | None = None,
 ) -> None:
-    """Draw every rail (pass them simplified), its cart sized by p_i, and the intended goal."""
+    """Draw the rails (pass them simplified), each cart sized by p_i, and the intended goal.
+
+    ``shown`` lists the guides to draw (see :func:`visible_guides`); None draws all. Each
+    guide keeps its own colour whichever others are hidden.
+    """
     for i, rail in enumerate(rails):
+        if shown is not None and i not in shown:
+            continue
         colour = guide_colour(i)
         colour[3] = 0.6
         add_polyline(scene, rail, colour)

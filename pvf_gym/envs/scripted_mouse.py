@@ -12,6 +12,17 @@ Where the mouse must go follows from MuJoCo's drag arithmetic (``mjv_initPerturb
 at unit distance (2 tan(fovy/2)) times the hand's depth before the camera, along the
 camera's horizontal right for x and world up (Ctrl) or the camera's horizontal forward
 (Shift+Ctrl) for y, mouse-up positive. :func:`drag_pixels` inverts that.
+
+This module is the public place for driving the viewer by script (a pilot, a GUI test, a
+demo video). Pixel guesses do not work: the metres per pixel change with the hand's depth
+and the window's size, so guessed drags miss the shelf. Use, from the top:
+
+* :func:`drag_hand` moves the hand of an env's open window to a world point with an
+  :class:`XDoTool` mouse (it plans with :func:`plan_hand_drag`, then drags);
+* :func:`plan_hand_drag` gives the :class:`HandDrag` steps (start pixel, motion, plane)
+  for any other way of sending mouse events;
+* :func:`drag_pixels` and :func:`project` (re-exported from :mod:`pvf_gym.envs.viewer`)
+  are the arithmetic underneath: world motion → mouse motion, world point → pixel.
 """
 
 from __future__ import annotations
@@ -20,12 +31,14 @@ import shutil
 import subprocess
 import time
 from collections.abc import Callable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
-from pvf_gym.envs.viewer import screen_axes
+from pvf_gym.envs.viewer import camera_id, project, screen_axes
 
 FloatArray = NDArray[np.float64]
 WINDOW_NAME = "MuJoCo"
@@ -64,6 +77,61 @@ def drag_pixels(
     vertical = (float(d @ right) / mpp, -float(d[2]) / mpp)
     horizontal = (0.0, -float(d @ forward) / mpp)
     return vertical, horizontal
+
+
+@dataclass(frozen=True)
+class HandDrag:
+    """One mouse drag of the hand: press at ``start``, move by ``motion``, release.
+
+    Pixels of the 3-D view (x right, y down); ``horizontal`` means Shift+Ctrl+right-drag
+    (the horizontal plane), otherwise Ctrl+right-drag (the vertical plane facing the camera).
+    """
+
+    start: tuple[float, float]
+    motion: tuple[float, float]
+    horizontal: bool
+
+
+def plan_hand_drag(
+    env: Any, target: Sequence[float], width: int, height: int, min_pixels: float = 2.0
+) -> list[HandDrag]:
+    """The drags that move the hand of ``env``'s viewer from where it is to ``target`` (m).
+
+    ``env`` is a pvf_gym env (wrapped or not) on its fixed camera; ``width`` × ``height``
+    is the viewer's 3-D view in pixels (``env.unwrapped.viewer.viewport``, or the window's
+    size from :meth:`XDoTool.geometry`). First a vertical-plane drag (sideways and up),
+    then a horizontal one (forward), each starting where the hand then is; a drag of less
+    than ``min_pixels`` is left out.
+    """
+    u = env.unwrapped
+    model, data = u.scene.model, u.scene.data
+    camera = camera_id(model, u.camera)
+    if camera < 0:
+        raise ValueError("plan_hand_drag needs the env on a fixed camera, not camera=None")
+    hand = np.array(u.scene.hand_position, dtype=float)
+    delta = np.asarray(target, dtype=float) - hand
+    vertical, horizontal = drag_pixels(model, data, camera, hand, delta, height)
+    right, _ = screen_axes(data, camera)
+    middle = hand + float(delta @ right) * right + np.array([0.0, 0.0, delta[2]])
+    drags = []
+    for at, motion, shifted in ((hand, vertical, False), (middle, horizontal, True)):
+        if abs(motion[0]) + abs(motion[1]) >= min_pixels:
+            drags.append(HandDrag(project(model, data, camera, at, width, height), motion, shifted))
+    return drags
+
+
+def drag_hand(mouse: XDoTool, env: Any, target: Sequence[float], **drag: Any) -> list[HandDrag]:
+    """Move the hand of ``env``'s open viewer window to ``target`` with ``mouse``.
+
+    Plans with :func:`plan_hand_drag` on the window's current size and runs each drag
+    with :meth:`XDoTool.drag` (``drag`` passes its keywords: ``steps``, ``hold``, ...).
+    The viewer keeps the hand selected, so no click is needed first. Returns the drags.
+    """
+    _, _, width, height = mouse.geometry()
+    drags = plan_hand_drag(env, target, width, height)
+    for d in drags:
+        mouse.drag(d.start, d.motion, horizontal=d.horizontal, **drag)
+    return drags
 
 
 class XDoTool:
@@ -160,4 +228,14 @@ def wait_until(condition: Callable[[], bool], timeout: float, what: str) -> None
         time.sleep(0.01)
 
 
-__all__ = ["WINDOW_NAME", "XDoTool", "drag_pixels", "metres_per_pixel", "wait_until"]
+__all__ = [
+    "WINDOW_NAME",
+    "HandDrag",
+    "XDoTool",
+    "drag_hand",
+    "drag_pixels",
+    "metres_per_pixel",
+    "plan_hand_drag",
+    "project",
+    "wait_until",
+]
