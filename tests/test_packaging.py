@@ -8,23 +8,42 @@ inside the wheel. That proves the MJCF and guide files ship with the package.
 
 from __future__ import annotations
 
+import re
 import subprocess
 import sys
 import sysconfig
 import venv
+import zipfile
 from pathlib import Path
+
+import pytest
 
 REPO = Path(__file__).resolve().parents[1]
 
 
+WARNING_CLASS = re.compile(r"\b\w*(Warning|Deprecat\w*)\b")
+"""A Python warning in the build's output (``BuildBackendWarning``,
+``SetuptoolsDeprecationWarning``, ...); distutils' lower-case "warning: byte-compiling is
+disabled" notes are not warnings of the configuration."""
+
+
 def test_wheel_install_outside_repo_makes_the_env(tmp_path: Path) -> None:
     wheels = tmp_path / "wheels"
-    subprocess.run(
-        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-q",
+    build = subprocess.run(
+        [sys.executable, "-m", "pip", "wheel", "--no-deps", "--no-build-isolation", "-v",
          "-w", str(wheels), str(REPO)],
-        check=True,
+        check=True, capture_output=True, text=True,
     )  # fmt: skip
+    # The configuration builds without a setuptools warning (the license was a deprecated
+    # TOML table, the operator folders data outside any declared package).
+    warned = [line for line in (build.stdout + build.stderr).splitlines()
+              if WARNING_CLASS.search(line)]  # fmt: skip
+    assert warned == []
     wheel = next(wheels.glob("pvf_gym-*.whl"))
+    with zipfile.ZipFile(wheel) as archive:
+        shipped = set(archive.namelist())
+    for model in sorted((REPO / "assets" / "operators").glob("*/*")):
+        assert f"pvf_gym/assets/operators/{model.parent.name}/{model.name}" in shipped
     env_dir = tmp_path / "venv"
     venv.EnvBuilder(with_pip=False).create(env_dir)
     py = env_dir / "bin" / "python"
@@ -54,3 +73,20 @@ def test_wheel_install_outside_repo_makes_the_env(tmp_path: Path) -> None:
     installed_file, asset = out.stdout.split()
     assert installed_file.startswith(site), "pvf_gym was imported from the repo, not the wheel"
     assert asset.startswith(site)
+
+
+def test_every_operator_folder_is_a_declared_package() -> None:
+    """A new folder under assets/operators/ must be listed in pyproject.toml's packages,
+    with package data, or setuptools warns at install (and leaves its files out)."""
+    tomllib = pytest.importorskip("tomllib")  # Python 3.11+
+    config = tomllib.loads((REPO / "pyproject.toml").read_text())["tool"]["setuptools"]
+    folders = {f"pvf_gym.assets.operators.{d.name}"
+               for d in (REPO / "assets" / "operators").iterdir() if d.is_dir()}  # fmt: skip
+    assert folders <= set(config["packages"])
+    assert folders <= set(config["package-data"])
+
+
+def test_the_license_is_an_spdx_expression() -> None:
+    tomllib = pytest.importorskip("tomllib")
+    project = tomllib.loads((REPO / "pyproject.toml").read_text())["project"]
+    assert project["license"] == "MIT"
