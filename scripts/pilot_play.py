@@ -11,8 +11,9 @@ with X events (``xdotool``: Ctrl+right-drag and Shift+Ctrl+right-drag, see
 * ``straight``: straight at the goal, the careless reach that hits the side wall unguided.
 
 Then it runs ``pvf benchmark`` on the synthetic population with the same tasks and modes
-and puts both side by side with ``pvf compare``, and saves two screenshots of the window
-(the ready prompt and a trial in progress) to ``docs/img/``.
+and puts both side by side with ``pvf compare``, and saves screenshots of the window to
+``--shots``: the ready prompt (``viewer_ready.png``) and a trial in progress in each mode
+block (``play_none.png``, ``play_single.png``, ``play_multi.png``; ``viewer.png`` = multi).
 
     .venv/bin/python scripts/pilot_play.py --out runs/pilot [--trials 2] [--shots docs/img]
 """
@@ -89,20 +90,21 @@ class ScriptedPerson:
         _, info = env.reset(seed=int(fields["seed"]), options={"task": fields["task"]})
         u = env.unwrapped
         goal = u.task_goal(fields["task"])
-        shoot = (
-            self.shots is not None
-            and fields["mode"] == "multi"
-            and fields["practice"] == "0"
-            and not (self.shots / "viewer.png").exists()
-        )
+        # One shot of a trial in progress per mode block (play_none.png, ...), taken by the
+        # first participant, plus viewer.png of the multi block for the README.
+        shots = [] if self.shots is None or fields["practice"] != "0" else [
+            self.shots / name for name in (f"play_{fields['mode']}.png",
+                                           *(["viewer.png"] if fields["mode"] == "multi" else []))
+            if not (self.shots / name).exists()
+        ]  # fmt: skip
         for point in self.waypoints(info["ee_position"].copy(), goal):
             # The headless copy's hand stands where the window's will be after this drag.
             drag_hand(self.mouse, env, point, steps=10, step_delay=0.02, hold=0.3)
             u.scene.place_hand(point)
             time.sleep(0.5)
-            if shoot:
-                self.screenshot(self.shots / "viewer.png")
-                shoot = False
+            for path in shots:
+                self.screenshot(path)
+            shots = []
 
     def screenshot(self, path: Path) -> None:
         """The window's pixels, from the X server (Pillow's ImageGrab over XCB)."""

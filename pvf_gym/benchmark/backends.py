@@ -27,6 +27,7 @@ import os
 import sys
 import time
 import traceback
+import warnings
 from collections.abc import Callable, Iterator, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
@@ -39,6 +40,7 @@ from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec
 from pvf_gym.benchmark.episode import run_episode
 from pvf_gym.benchmark.measures import episode_measures
 from pvf_gym.benchmark.results import EpisodeKey
+from pvf_gym.envs.tasks import GuideNamingWarning
 
 BACKENDS = ("local", "ray")
 RAY_INSTALL_HINT = 'pip install -e ".[ray]"'
@@ -153,7 +155,8 @@ class EpisodeWorker:
     its name (operators reset with each episode's seed, so one per name serves every job).
     ``search_path`` is the driver's current folder, put on ``sys.path`` so that a
     ``my_ops:make`` beside the user imports in a worker whose own folder is elsewhere
-    (Ray starts its workers in a session folder).
+    (Ray starts its workers in a session folder). ``remote``: this is a worker process of
+    its own (pool or Ray), which leaves the user-facing env warnings to the driver.
     """
 
     def __init__(
@@ -161,8 +164,12 @@ class EpisodeWorker:
         operators: Sequence[OperatorSpec],
         env_kwargs: Sequence[dict[str, Any]],
         search_path: str | None = None,
+        remote: bool = False,
     ) -> None:
         pin_threads()
+        if remote:
+            # The driver built these envs first and showed the user this warning once.
+            warnings.filterwarnings("ignore", category=GuideNamingWarning)
         if search_path and search_path not in sys.path and os.path.isdir(search_path):
             sys.path.insert(0, search_path)
         self.specs = {s.name: s for s in operators}
@@ -262,7 +269,7 @@ _LOCAL: dict[str, EpisodeWorker] = {}
 def _local_init(
     operators: Sequence[OperatorSpec], env_kwargs: Sequence[dict[str, Any]], search_path: str
 ) -> None:
-    _LOCAL["worker"] = EpisodeWorker(operators, env_kwargs, search_path)
+    _LOCAL["worker"] = EpisodeWorker(operators, env_kwargs, search_path, remote=True)
 
 
 def _local_warm_up(item: WorkItem) -> tuple[int, float]:
@@ -414,7 +421,8 @@ def run_ray(
     actor_cls = ray.remote(num_cpus=1)(EpisodeWorker)
     asked = time.time()
     actors = [
-        actor_cls.remote(list(operators), list(env_kwargs), os.getcwd()) for _ in range(workers)
+        actor_cls.remote(list(operators), list(env_kwargs), os.getcwd(), True)
+        for _ in range(workers)
     ]
     try:
         ready = ray.get([a.warm_up.remote(todo[0]) for a in actors])

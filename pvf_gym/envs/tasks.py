@@ -11,7 +11,6 @@ of guides with any names works, on the shipped scene or on a user's own.
 
 from __future__ import annotations
 
-import warnings
 from collections.abc import Sequence
 from dataclasses import dataclass
 
@@ -19,12 +18,19 @@ import mujoco
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.caller import warn_user
 from pvf_gym.scene import CupboardScene
 
 FloatArray = NDArray[np.float64]
 
 REACH_MARGIN = 0.05
 """Guide points this far beyond the arm's reach bound are refused (m)."""
+
+
+class GuideNamingWarning(UserWarning):
+    """The guides' names match none of the scene's tasks (a library from another scene, or
+    named otherwise). Shown once, at the user's call; workers of a benchmark, whose driver
+    has shown it already, ignore it."""
 
 
 @dataclass(frozen=True)
@@ -48,11 +54,11 @@ def resolve_tasks(
     scene or named otherwise, and their end points, not the scene's goals, serve as goals.
     """
     if scene.tasks and not set(scene.tasks) & set(guide_names):
-        warnings.warn(
+        warn_user(
             f"guides {list(guide_names)} match none of the tasks {list(scene.tasks)} of "
             f"{scene.xml_path}; their end points serve as goals (name guides after the "
             "scene's goal sites with `pvf guides learn --names`)",
-            stacklevel=3,
+            GuideNamingWarning,
         )
     scene.reset()
     offset = scene.object_position - scene.wrist_position
