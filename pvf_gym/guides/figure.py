@@ -7,11 +7,12 @@ from pathlib import Path
 
 import matplotlib.pyplot as plt
 import numpy as np
+from matplotlib.figure import Figure
 from numpy.typing import NDArray
 from scipy.cluster.hierarchy import dendrogram, linkage
 from scipy.spatial.distance import squareform
 
-from pvf_gym.guides.learn import dtw_distance_matrix, resample
+from pvf_gym.guides.learn import demo_phases, dtw_distance_matrix, resample
 from pvf_gym.guides.library import GuideLibrary
 
 FloatArray = NDArray[np.float64]
@@ -25,8 +26,28 @@ def plot_learning(
     library: GuideLibrary,
     dtw_samples: int = 100,
 ) -> Path:
-    """Write a PNG: x, y, z against phase (demos over normalised time, guides over s with
-    ±2σ from the GMR covariance), a top view, and the DTW average-linkage dendrogram."""
+    """Write the PNG of :func:`learning_figure` to ``path``; returns the path."""
+    fig = learning_figure(demos, labels, library, dtw_samples)
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=110)
+    plt.close(fig)
+    return out
+
+
+def learning_figure(
+    demos: Sequence[FloatArray],
+    labels: Sequence[int],
+    library: GuideLibrary,
+    dtw_samples: int = 100,
+) -> Figure:
+    """x, y, z against the phase s, demos and guides alike; a side view; the dendrogram.
+
+    The demos are drawn on the phase the model gave their samples (their DTW alignment to
+    the cluster's reference, :func:`~pvf_gym.guides.learn.demo_phases`), the guides' means
+    with ±2σ from the GMR covariance on the same s, so the fit is seen as the model made
+    it. The side view (x, z) has equal axes: a metre is as long across as up.
+    """
     s = np.linspace(0.0, 1.0, 201)
     curves = []
     for i in range(len(library)):
@@ -37,21 +58,21 @@ def plot_learning(
             mean, _, cov = library.evaluate(phases)
             rows.append((mean[i], np.sqrt(np.diag(cov[i]))))
         curves.append((np.array([r[0] for r in rows]), np.array([r[1] for r in rows])))
+    aligned = demo_phases(demos, library)
 
     fig = plt.figure(figsize=(13, 7.5))
     grid = fig.add_gridspec(2, 3)
     for d in range(3):
         ax = fig.add_subplot(grid[0, d])
-        for demo, lab in zip(demos, labels, strict=True):
-            t = np.linspace(0.0, 1.0, len(demo))
-            ax.plot(t, demo[:, d], color=COLOURS[lab % len(COLOURS)], lw=0.6, alpha=0.45)
+        for demo, phase, lab in zip(demos, aligned, labels, strict=True):
+            ax.plot(phase, demo[:, d], color=COLOURS[lab % len(COLOURS)], lw=0.6, alpha=0.45)
         for i, (mean, std) in enumerate(curves):
             c = COLOURS[i % len(COLOURS)]
             ax.fill_between(
                 s, mean[:, d] - 2 * std[:, d], mean[:, d] + 2 * std[:, d], color=c, alpha=0.2
             )
             ax.plot(s, mean[:, d], color=c, lw=2.0, label=f"guide '{library.names[i]}'")
-        ax.set_xlabel("phase s (demos: normalised time)")
+        ax.set_xlabel("phase s (demos: DTW-aligned, as learned)")
         ax.set_ylabel(f"{'xyz'[d]} [m]")
         ax.grid(alpha=0.3)
     fig.axes[0].legend(fontsize=8)
@@ -67,8 +88,8 @@ def plot_learning(
         ax.plot(mean[:, 0], mean[:, 2], color=c, lw=2.0)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
-    ax.set_title("side view: demos coloured by cluster, guide means with ±2σ in z")
-    ax.set_aspect("equal")
+    ax.set_title("side view (equal axes): demos coloured by cluster, guide means with ±2σ in z")
+    ax.set_aspect("equal", adjustable="datalim")
     ax.grid(alpha=0.3)
 
     ax = fig.add_subplot(grid[1, 2])
@@ -84,8 +105,4 @@ def plot_learning(
         f"Guides learned from {len(demos)} demonstrations (DTW → clustering → GMM/EM → GMR)"
     )
     fig.tight_layout()
-    out = Path(path)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    return fig

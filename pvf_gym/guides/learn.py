@@ -452,6 +452,7 @@ def learn_library(
             "fit_samples_per_demo": fit_samples_per_demo,
             "dtw_samples": dtw_samples,
             "phase": f"DTW-aligned against the cluster medoid, medoid parameterised by {phase}",
+            "phase_mode": phase,
             "linkage": "average",
             "dtw_backend": backend,
         },
@@ -471,6 +472,33 @@ def learn_library(
         },
     }
     return GuideLibrary(gmms, names, metadata, phase_var_floor), labels
+
+
+def demo_phases(demos: Sequence[FloatArray], library: GuideLibrary) -> list[FloatArray]:
+    """The phase the model gave every sample of every demo it was learned from.
+
+    Recomputed as :func:`learn_library` did: each demo's DTW alignment (:func:`dtw_phase`)
+    to its cluster's reference demo (the medoid, ``diagnostics["guides"][c]
+    ["reference_demo"]``), parameterised by the library's phase mode. Plotting demos on this
+    phase shows them as the model saw them; on normalised time a reach with a bell-shaped
+    speed looks S-shaped beside a straight-ramp guide mean, a poor fit that is not one.
+    """
+    learning = library.metadata.get("learning", {})
+    mode = learning.get("phase_mode") or str(learning.get("phase", "arclength")).split()[-1]
+    guides = library.metadata["diagnostics"]["guides"]
+    phases: list[FloatArray | None] = [None] * len(demos)
+    for guide in guides:
+        ref = np.asarray(demos[guide["reference_demo"]], dtype=np.float64)
+        ref_phase = reference_phase(ref, mode)
+        for i in guide["demos"]:
+            phases[i] = dtw_phase(ref, np.asarray(demos[i], dtype=np.float64), ref_phase)
+    missing = [i for i, ph in enumerate(phases) if ph is None]
+    if missing:
+        raise ValueError(
+            f"demo_phases: demos {missing} are in no cluster of the library; pass the demos "
+            "the library was learned from"
+        )
+    return [ph for ph in phases if ph is not None]
 
 
 class ClusterNamesError(ValueError):
