@@ -95,7 +95,7 @@ def test_three_reaches_named_with_names(
     ends, _, _ = lib.evaluate(np.ones(3))
     for c, shape in enumerate(expected_clusters(truth)):
         assert np.linalg.norm(ends[c] - REACHES[shape][1]) < 0.02
-    assert lib.metadata["naming"] == {"rule": "--names"}
+    assert lib.metadata["naming"] == {"rule": "--names", "per_guide": ["--names"] * 3}
     # Each cluster is listed with its index, its name and its files, so names can be chosen.
     for c, name in enumerate(lib.names):
         files = [f"demo_{i:02d}.csv" for i, lab in enumerate(labels) if lab == c]

@@ -52,6 +52,14 @@ def add_parser(sub: Any) -> None:
         help="one name per cluster, in the cluster order printed (overrides goal naming)",
     )
     learn.add_argument(
+        "--names-from-files",
+        action="store_true",
+        help="name each cluster after the file-name prefix its CSV demos share (high_3.csv -> "
+        "high); an error if they do not. Without a naming flag, the guides are named after "
+        "the scene's goal sites if unambiguous, else after the file names if unambiguous, "
+        "else guide_0..",
+    )
+    learn.add_argument(
         "--units",
         choices=UNITS,
         default="m",
@@ -149,7 +157,7 @@ def learn_command(args: argparse.Namespace) -> int:
     os.environ.setdefault("OMP_NUM_THREADS", "1")
     from pvf_gym.guides import cluster_purity, learn_library
     from pvf_gym.guides.figure import plot_learning
-    from pvf_gym.guides.learn import ClusterNamesError, names_from_goals
+    from pvf_gym.guides.learn import ClusterNamesError
     from pvf_gym.paths import asset_path
 
     for flag, value in (("--clusters", args.clusters), ("--components", args.components)):
@@ -157,15 +165,21 @@ def learn_command(args: argparse.Namespace) -> int:
             _usage_error(f"{flag} must be >= 1, got {value}")
     if args.out.suffix != ".npz":
         _usage_error(f"--out {args.out}: guide library files must end in .npz")
-    if args.names is not None and args.keep_names:
-        _usage_error("give --names or --keep-names, not both")
+    chosen = [flag for flag, on in (("--names", args.names is not None),
+                                    ("--keep-names", args.keep_names),
+                                    ("--names-from-files", args.names_from_files)) if on]  # fmt: skip
+    if len(chosen) > 1:
+        _usage_error(f"give {' or '.join(chosen)}, not both")
     xml = args.xml_file if args.xml_file is not None else asset_path("cupboard.xml")
     try:
         names = parse_names(args.names) if args.names is not None else None
         demos = _load(args.source, args.units)
-        goals = scene_goals(xml) if names is None and not args.keep_names else {}
+        goals = scene_goals(xml) if not chosen else {}
     except (ValueError, OSError) as exc:
         _usage_error(str(exc))
+    if args.names_from_files and demos.files is None:
+        _usage_error(f"--names-from-files: {args.source} is an .npz demo set; names from "
+                     "files need a folder of CSV files (or give --names)")  # fmt: skip
     if args.clusters is not None and args.clusters > len(demos):
         _usage_error(f"--clusters {args.clusters}: {args.source} holds only {len(demos)} demos")
 
@@ -179,21 +193,10 @@ def learn_command(args: argparse.Namespace) -> int:
     except ValueError as exc:
         _usage_error(f"{args.source}: {exc}")
     seconds = time.perf_counter() - start
-    note = None
-    if names is not None:
-        naming: dict[str, Any] = {"rule": "--names"}
-    elif args.keep_names:
-        naming = {"rule": "--keep-names"}
-    else:
-        goal_names, reason = names_from_goals(library, goals)
-        library = library.with_names(goal_names)
-        naming = {"rule": "nearest goal site", "scene": str(xml), "fallback_reason": reason}
-        if reason is not None:
-            n = len(library)
-            note = (
-                f"note: guides named guide_0..guide_{n - 1}: no unambiguous goal in {xml.name} "
-                f"({reason}); name them in cluster order with --names {_example_names(n)}"
-            )
+    try:
+        library, naming, note = name_guides(args, library, labels.tolist(), demos, goals, xml)
+    except ValueError as exc:
+        _usage_error(str(exc))
     library.metadata["source"] = str(args.source)
     library.metadata["demo_units"] = args.units
     library.metadata["naming"] = naming
@@ -220,6 +223,7 @@ def learn_command(args: argparse.Namespace) -> int:
         )
         members = ", ".join(_member(demos, j) for j in g["demos"])
         print(f"    {'' if demos.files is not None else 'demos '}{members}")
+        print(f"    named by {naming['per_guide'][c]}")
     if note is not None:
         print(note)
     print(
@@ -230,6 +234,68 @@ def learn_command(args: argparse.Namespace) -> int:
         f"library: {path}\nfigure: {plot_learning(figure, demos.trajectories, labels.tolist(), library)}"
     )
     return 0
+
+
+def name_guides(
+    args: argparse.Namespace,
+    library: Any,
+    labels: list[int],
+    demos: DemoSet,
+    goals: dict[str, FloatArray],
+    xml: Path,
+) -> tuple[Any, dict[str, Any], str | None]:
+    """Name the guides by the first rule that applies: (library, naming record, note).
+
+    ``--names``, ``--keep-names`` or ``--names-from-files`` if given (the last a ValueError
+    when the files do not name the clusters); otherwise the scene's goal sites, then the
+    file names, each only when unambiguous, else ``guide_0..`` with a note saying why each
+    rule did not apply. The record (``metadata["naming"]``) says in ``per_guide`` which
+    rule named each guide.
+    """
+    from pvf_gym.guides.learn import names_from_files, names_from_goals
+
+    n = len(library)
+    if args.names is not None:
+        return library, {"rule": "--names", "per_guide": ["--names"] * n}, None
+    if args.keep_names:
+        return library, {"rule": "--keep-names", "per_guide": ["--keep-names"] * n}, None
+    file_names, file_reason = names_from_files(demos.files, labels)
+    if args.names_from_files:
+        if file_reason is not None:
+            raise ValueError(f"--names-from-files: {file_reason}; give --names in cluster order")
+        return (*_by_files(library, file_names, labels, demos, "--names-from-files"), None)
+    goal_names, goal_reason = names_from_goals(library, goals)
+    if goal_reason is None:
+        ends, _, _ = library.evaluate(np.ones(n))
+        per = [f"the goal site goal_{g} of {xml.name}, "
+               f"{100 * np.linalg.norm(ends[i] - goals[g]):.1f} cm from its end"
+               for i, g in enumerate(goal_names)]  # fmt: skip
+        record = {"rule": "nearest goal site", "scene": str(xml), "per_guide": per}
+        return library.with_names(goal_names), record, None
+    if file_reason is None:
+        named, record = _by_files(library, file_names, labels, demos, "file-name prefix")
+        record["goal_sites_reason"] = goal_reason
+        return named, record, None
+    record = {"rule": "none (guide_0..)", "scene": str(xml),
+              "per_guide": ["no rule (the default name)"] * n,
+              "goal_sites_reason": goal_reason, "file_names_reason": file_reason}  # fmt: skip
+    note = (f"note: guides named guide_0..guide_{n - 1}: no unambiguous goal in {xml.name} "
+            f"({goal_reason}), and not after the file names ({file_reason}); name them in "
+            f"cluster order with --names {_example_names(n)}")  # fmt: skip
+    return library, record, note
+
+
+def _by_files(
+    library: Any, names: list[str], labels: list[int], demos: DemoSet, rule: str
+) -> tuple[Any, dict[str, Any]]:
+    """The library named after its clusters' file-name prefixes, and its naming record."""
+    files = demos.files or []
+    per = []
+    for c, name in enumerate(names):
+        mine = [files[i].name for i, lab in enumerate(labels) if lab == c]
+        shown = ", ".join(mine[:2]) + (", ..." if len(mine) > 2 else "")
+        per.append(f"the file-name prefix {name!r} of its {count(len(mine), 'demo')} ({shown})")
+    return library.with_names(names), {"rule": rule, "per_guide": per}
 
 
 def _member(demos: DemoSet, j: int) -> str:

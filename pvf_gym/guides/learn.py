@@ -67,14 +67,19 @@ scene's goal sites when that is unambiguous (each guide ends nearest a different
 within :data:`GOAL_RADIUS_M` = 10 cm of it: more than ten times the 8 mm by which the
 shipped guides miss their goals, and under a third of the 32 cm between the shipped
 cupboard's two goals); otherwise it says why, and the names stay ``guide_0..``.
+:func:`names_from_files` names each cluster after the file-name prefix its demos share
+(``high_3.csv`` → ``high``), when that is unambiguous.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import math
+import os
+import re
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -550,6 +555,47 @@ def names_from_goals(
             return fallback, f"guides {chosen[task]} and {i} both end nearest the goal {task!r}"
         chosen[task] = i
         names.append(task)
+    return names, None
+
+
+FILE_NUMBER = re.compile(r"[_\-. ]*\d+$")
+"""A trailing demo number and its separator: ``high_3``, ``high-03``, ``high 3``, ``high3``."""
+
+
+def file_prefix(name: str | os.PathLike[str]) -> str:
+    """The task a demo file names: its stem without the trailing number (``high_3.csv`` →
+    ``high``); a stem without a number is its own prefix."""
+    return FILE_NUMBER.sub("", Path(name).stem)
+
+
+def names_from_files(
+    files: Sequence[str | os.PathLike[str]] | None, labels: Sequence[int]
+) -> tuple[list[str], str | None]:
+    """Names after the demos' file names, one per cluster, or why there are none.
+
+    A cluster is named by the :func:`file_prefix` its demos' files share. Returns
+    ``(names, None)`` when every cluster's files share one prefix, no two clusters share
+    one, and each is a usable name (non-empty, no whitespace); otherwise
+    ``(["guide_0", ...], reason)``, the reason one sentence for the user. Unlike
+    ``--names`` this needs no first run to learn the cluster order.
+    """
+    n = int(max(labels)) + 1 if len(labels) else 0
+    fallback = [f"guide_{c}" for c in range(n)]
+    if files is None:
+        return fallback, "the demos come from an .npz set, not from named files"
+    names: list[str] = []
+    for c in range(n):
+        members = [Path(files[i]).name for i, lab in enumerate(labels) if lab == c]
+        prefixes = sorted({file_prefix(f) for f in members})
+        if len(prefixes) != 1:
+            return fallback, f"cluster {c} mixes the file-name prefixes {', '.join(map(repr, prefixes))}"
+        name = prefixes[0]
+        if not name or any(ch.isspace() for ch in name):
+            return fallback, f"cluster {c}'s files ({members[0]}, ...) give no usable name {name!r}"
+        if name in names:
+            return fallback, (f"clusters {names.index(name)} and {c} share the file-name "
+                              f"prefix {name!r}")  # fmt: skip
+        names.append(name)
     return names, None
 
 
