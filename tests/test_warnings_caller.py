@@ -52,15 +52,28 @@ def test_the_warning_names_the_users_constructor_line(three: Path) -> None:
     assert [(w.filename, w.lineno) for w in naming] == [(__file__, line)]
 
 
-def test_a_benchmark_with_two_workers_shows_it_once(three: Path, tmp_path: Path) -> None:
-    """A fresh interpreter, Python's default filters: one warning for the whole run."""
+def test_a_benchmark_shows_it_once(three: Path, tmp_path: Path) -> None:
+    """A fresh interpreter, Python's default filters: the run builds its envs three times
+    (the env check, the operator check, the episodes) and shows the warning once."""
     done = subprocess.run(
         [sys.executable, "-c", "import sys; from pvf_gym.cli import main; sys.exit(main(sys.argv[1:]))",
          "benchmark", "--operators", "population", "--users", "1", "--episodes", "1",
-         "--tasks", "a", "--modes", "none,multi", "--workers", "2", "--no-progress",
+         "--tasks", "a", "--modes", "none,multi", "--workers", "1", "--no-progress",
          "--env-kwarg", f"guides={three}", "--out", str(tmp_path / "run")],
         capture_output=True, text=True, timeout=300,
     )  # fmt: skip
     assert done.returncode == 0, done.stderr[-2000:]
     assert done.stderr.count("GuideNamingWarning") == 1, done.stderr
     assert "registration.py" not in done.stderr
+
+
+def test_a_remote_worker_leaves_the_warning_to_the_driver(three: Path) -> None:
+    """A pool or Ray worker (remote=True) builds its envs without showing it again."""
+    from pvf_gym.benchmark.backends import EpisodeWorker
+
+    with warnings.catch_warnings(record=True) as caught:  # restores the filters after
+        warnings.simplefilter("always")
+        EpisodeWorker([], [{"guides": str(three)}])._env(0, "multi")
+        assert sum(issubclass(w.category, GuideNamingWarning) for w in caught) == 1
+        EpisodeWorker([], [{"guides": str(three)}], remote=True)._env(0, "multi")
+        assert sum(issubclass(w.category, GuideNamingWarning) for w in caught) == 1

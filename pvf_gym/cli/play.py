@@ -185,8 +185,9 @@ def session(
     finally:
         results.close()
     collect_demos(out)
-    table = write_outputs(out, args.seed, describe(study.settings))
-    print(table)
+    print(write_outputs(out, args.seed, describe(study.settings), verbose=False))
+    print(f"statistics (paired comparisons, mixed models) in {out / 'table.md'}; "
+          "figure.png, summary.json, episodes.csv, trajectories/ beside it")  # fmt: skip
     log("finished", participant=plan[0].participant, out=out)
     return 0
 
