@@ -67,14 +67,19 @@ scene's goal sites when that is unambiguous (each guide ends nearest a different
 within :data:`GOAL_RADIUS_M` = 10 cm of it: more than ten times the 8 mm by which the
 shipped guides miss their goals, and under a third of the 32 cm between the shipped
 cupboard's two goals); otherwise it says why, and the names stay ``guide_0..``.
+:func:`names_from_files` names each cluster after the file-name prefix its demos share
+(``high_3.csv`` → ``high``), when that is unambiguous.
 """
 
 from __future__ import annotations
 
 import datetime as _dt
 import math
+import os
+import re
 import warnings
 from collections.abc import Sequence
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -452,6 +457,7 @@ def learn_library(
             "fit_samples_per_demo": fit_samples_per_demo,
             "dtw_samples": dtw_samples,
             "phase": f"DTW-aligned against the cluster medoid, medoid parameterised by {phase}",
+            "phase_mode": phase,
             "linkage": "average",
             "dtw_backend": backend,
         },
@@ -471,6 +477,33 @@ def learn_library(
         },
     }
     return GuideLibrary(gmms, names, metadata, phase_var_floor), labels
+
+
+def demo_phases(demos: Sequence[FloatArray], library: GuideLibrary) -> list[FloatArray]:
+    """The phase the model gave every sample of every demo it was learned from.
+
+    Recomputed as :func:`learn_library` did: each demo's DTW alignment (:func:`dtw_phase`)
+    to its cluster's reference demo (the medoid, ``diagnostics["guides"][c]
+    ["reference_demo"]``), parameterised by the library's phase mode. Plotting demos on this
+    phase shows them as the model saw them; on normalised time a reach with a bell-shaped
+    speed looks S-shaped beside a straight-ramp guide mean, a poor fit that is not one.
+    """
+    learning = library.metadata.get("learning", {})
+    mode = learning.get("phase_mode") or str(learning.get("phase", "arclength")).split()[-1]
+    guides = library.metadata["diagnostics"]["guides"]
+    phases: list[FloatArray | None] = [None] * len(demos)
+    for guide in guides:
+        ref = np.asarray(demos[guide["reference_demo"]], dtype=np.float64)
+        ref_phase = reference_phase(ref, mode)
+        for i in guide["demos"]:
+            phases[i] = dtw_phase(ref, np.asarray(demos[i], dtype=np.float64), ref_phase)
+    missing = [i for i, ph in enumerate(phases) if ph is None]
+    if missing:
+        raise ValueError(
+            f"demo_phases: demos {missing} are in no cluster of the library; pass the demos "
+            "the library was learned from"
+        )
+    return [ph for ph in phases if ph is not None]
 
 
 class ClusterNamesError(ValueError):
@@ -522,6 +555,47 @@ def names_from_goals(
             return fallback, f"guides {chosen[task]} and {i} both end nearest the goal {task!r}"
         chosen[task] = i
         names.append(task)
+    return names, None
+
+
+FILE_NUMBER = re.compile(r"[_\-. ]*\d+$")
+"""A trailing demo number and its separator: ``high_3``, ``high-03``, ``high 3``, ``high3``."""
+
+
+def file_prefix(name: str | os.PathLike[str]) -> str:
+    """The task a demo file names: its stem without the trailing number (``high_3.csv`` →
+    ``high``); a stem without a number is its own prefix."""
+    return FILE_NUMBER.sub("", Path(name).stem)
+
+
+def names_from_files(
+    files: Sequence[str | os.PathLike[str]] | None, labels: Sequence[int]
+) -> tuple[list[str], str | None]:
+    """Names after the demos' file names, one per cluster, or why there are none.
+
+    A cluster is named by the :func:`file_prefix` its demos' files share. Returns
+    ``(names, None)`` when every cluster's files share one prefix, no two clusters share
+    one, and each is a usable name (non-empty, no whitespace); otherwise
+    ``(["guide_0", ...], reason)``, the reason one sentence for the user. Unlike
+    ``--names`` this needs no first run to learn the cluster order.
+    """
+    n = int(max(labels)) + 1 if len(labels) else 0
+    fallback = [f"guide_{c}" for c in range(n)]
+    if files is None:
+        return fallback, "the demos come from an .npz set, not from named files"
+    names: list[str] = []
+    for c in range(n):
+        members = [Path(files[i]).name for i, lab in enumerate(labels) if lab == c]
+        prefixes = sorted({file_prefix(f) for f in members})
+        if len(prefixes) != 1:
+            return fallback, f"cluster {c} mixes the file-name prefixes {', '.join(map(repr, prefixes))}"
+        name = prefixes[0]
+        if not name or any(ch.isspace() for ch in name):
+            return fallback, f"cluster {c}'s files ({members[0]}, ...) give no usable name {name!r}"
+        if name in names:
+            return fallback, (f"clusters {names.index(name)} and {c} share the file-name "
+                              f"prefix {name!r}")  # fmt: skip
+        names.append(name)
     return names, None
 
 
