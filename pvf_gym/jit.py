@@ -32,7 +32,7 @@ SOURCE_STAMP = "pvf_gym_sources.sha256"
 """File in ``pvf_gym/__pycache__`` holding the hash of the sources the caches were built from."""
 
 
-COMPILED_PARTS = ("control", "envs", "guides", "scene")
+COMPILED_PARTS = ("assist", "control", "envs", "guides", "scene")
 """The subpackages whose numba functions call each other; a change anywhere in them counts."""
 
 

@@ -251,8 +251,8 @@ def _both(case: dict, mode: str, active: int = 0, **ctrl_kwargs: object) -> tupl
 
 
 def _assert_equal(fast: tuple, ref: tuple) -> None:
-    names = ("phases", "weights", "tank", "mode", "q_posture", "R_des", "tau", "guide",
-             "vector", "energy")  # fmt: skip
+    names = ("phases", "weights", "tank", "mode", "q_posture", "R_des", "method_params",
+             "method_state", "tau", "guide", "vector", "energy")  # fmt: skip
     for name, a, b in zip(names, (*fast[0], *fast[1]), (*ref[0], *ref[1]), strict=True):
         np.testing.assert_allclose(a, b, rtol=1e-12, atol=1e-12, err_msg=name)
 

@@ -35,6 +35,16 @@ def _floats(text: str) -> tuple[float, ...]:
     return values
 
 
+def _method_param(text: str) -> tuple[str, float | str]:
+    key, sep, value = text.partition("=")
+    if not sep or not key.strip():
+        raise argparse.ArgumentTypeError(f"{text!r}: expected KEY=VALUE, e.g. margin=0.1")
+    try:
+        return key.strip(), float(value)
+    except ValueError:
+        return key.strip(), value.strip()
+
+
 def add_parser(sub: Any) -> None:
     """Register the ``stability`` subcommand."""
     p = sub.add_parser(
@@ -71,6 +81,12 @@ def add_parser(sub: Any) -> None:
                    help="fixed virtual mechanisms (Section V.A, env frozen_phases=True)")  # fmt: skip
     p.add_argument("--energy-tank", action="store_true",
                    help="env energy_tank=True: weight changes are paid from an energy tank")  # fmt: skip
+    p.add_argument("--method", "--assistance-method", dest="method", default="paper",
+                   help="env assistance_method: how 'multi' weights the guides, a built-in "
+                   "(paper, hard, escape, blend, confidence) or MODULE:FACTORY (default: paper)")  # fmt: skip
+    p.add_argument("--method-param", "--assistance-param", dest="method_params",
+                   type=_method_param, action="append", default=[], metavar="KEY=VALUE",
+                   help="one entry of env assistance_params (repeatable), e.g. margin=0.1")  # fmt: skip
     p.set_defaults(func=run)
 
 
@@ -78,6 +94,8 @@ def run(args: argparse.Namespace) -> int:
     """Run the trials and sweeps, print the summary and the files written."""
     from tqdm import tqdm
 
+    from pvf_gym.assist import resolve
+    from pvf_gym.cli.errors import usage_error
     from pvf_gym.scene import CupboardScene
     from pvf_gym.scene.limits import joint_speed_limits
     from pvf_gym.stability import StabilityRun, run_stability
@@ -90,6 +108,12 @@ def run(args: argparse.Namespace) -> int:
               "the arm's lowest joint speed limit", file=sys.stderr)  # fmt: skip
         return 2
 
+    method_params = dict(args.method_params) or None
+    try:
+        resolve(args.method, method_params)
+    except ValueError as err:
+        usage_error("pvf stability", str(err))
+
     def progress(it: Iterable[Any], total: int, label: str) -> Iterable[Any]:
         return tqdm(it, total=total, desc=label, unit="trial")
 
@@ -98,7 +122,7 @@ def run(args: argparse.Namespace) -> int:
         k=args.k, b=args.b, guides=args.guides, qvel_scale=args.qvel, n_traces=args.traces,
         kb_sweep=tuple(args.kb_sweep or ()), frozen_sweep=args.frozen_sweep,
         sweep_trials=args.sweep_trials, frozen=args.frozen, energy_tank=args.energy_tank,
-        storage=args.storage,
+        storage=args.storage, assistance_method=args.method, assistance_params=method_params,
     )  # fmt: skip
     t0 = time.perf_counter()
     res = run_stability(cfg, args.out, progress)

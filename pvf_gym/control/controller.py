@@ -9,11 +9,16 @@ state, Jacobians, inertia and gravity torque as arrays, and the guide evaluation
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym import assist
+from pvf_gym.assist import AssistanceChoice, MethodInputs, check_outputs
+from pvf_gym.control import equations as eq
 from pvf_gym.control import interface as ifc
 from pvf_gym.control import kernel
 from pvf_gym.control.interface import (
@@ -107,7 +112,13 @@ class ParallelGuideController:
       probabilities are still computed, so the recognition the multi controller *would*
       make is observable, but no guide force is applied.
     * ``"single"``: only the guide ``active`` acts, with weight 1.
-    * ``"multi"``: all guides act, weighted by p_i of eq. (21)-(22).
+    * ``"multi"``: all guides act, weighted by the assistance method: by default
+      ``"paper"``, p_i of eq. (21)-(22); see :mod:`pvf_gym.assist` for the others.
+
+    The method also gives the intent estimate (:attr:`probabilities`) in every mode. A
+    built-in method runs inside the compiled tick; a Python one (``MODULE:FACTORY``) is
+    called by :meth:`tick` before the kernel, which then takes its q and w as they are.
+    ``guide_lengths`` (N,) are the guides' lengths in m, which ``blend`` needs (default 1).
 
     With ``frozen_phases`` the carts stay where they start (ṡ = 0, so ẋ_vm = 0): the
     "virtual mechanisms with fixed positions" of Section V.A, for stability studies.
@@ -131,9 +142,18 @@ class ParallelGuideController:
         frozen_phases: bool = False,
         coriolis_compensation: bool = False,
         tank: TankConfig | None = None,
+        method: str = "paper",
+        method_params: Mapping[str, Any] | None = None,
+        guide_lengths: FloatArray | None = None,
     ) -> None:
         if n_guides < 1:
             raise ValueError(f"n_guides={n_guides} must be >= 1")
+        self.method: AssistanceChoice = assist.resolve(method, method_params)
+        lengths = np.ones(n_guides) if guide_lengths is None else np.asarray(guide_lengths, float)
+        if lengths.shape != (n_guides,) or not np.all(np.isfinite(lengths) & (lengths > 0)):
+            raise ValueError(
+                f"guide_lengths must be {n_guides} finite lengths > 0 m, got {guide_lengths!r}"
+            )
         if not dt > 0.0:
             raise ValueError(f"dt={dt!r} must be > 0")
         self.gains = gains if gains is not None else ControllerGains()
@@ -158,7 +178,9 @@ class ParallelGuideController:
         self.state = ControllerState(
             np.zeros(n_guides), np.zeros(n_guides), np.zeros(1),
             np.zeros(ifc.N_MODE, dtype=np.int64), np.zeros(nv), np.eye(3),
+            self.method.pack(lengths), np.zeros(self.method.state_size(n_guides)),
         )  # fmt: skip
+        self.state.mode[ifc.M_METHOD] = self.method.code
         self.outputs: TickOutputs = ifc.new_outputs(n_guides, nv)
         self.workspace = ifc.new_workspace(nv)
         self.set_mode(mode, active)
@@ -199,8 +221,16 @@ class ParallelGuideController:
         st.weights[:] = 0.0
         st.tank[0] = self.tank_config.initial if self.tank_config.enabled else 0.0
         st.mode[ifc.M_FRESH] = 1
+        st.method_state[:] = 0.0
+        if self.method.python is not None:
+            self.method.python.reset(self.n_guides)
         for buf in self.outputs:
             buf[...] = 0.0
+
+    @property
+    def compiled(self) -> bool:
+        """Whether the assistance method runs inside the compiled tick (no Python per tick)."""
+        return self.method.compiled
 
     # ---------------------------------------------------------------- the tick
     def tick(
@@ -225,11 +255,28 @@ class ParallelGuideController:
         every call).
         """
         robot = RobotState(x_r, R, jacp, jacr, M, gravity, bias, q, qd, self.torque_limits)
+        if self.method.python is not None:
+            self._call_python_method(x_r, jacp @ qd, means, jacobians, covariances)
         kernel.tick(
             self.params, robot, GuideEval(means, jacobians, covariances), self.state,
             self.outputs, self.workspace,
         )  # fmt: skip
         return self.outputs.tau
+
+    def _call_python_method(
+        self, x_r: FloatArray, xd_r: FloatArray, means: FloatArray, jac: FloatArray,
+        cov: FloatArray,
+    ) -> None:  # fmt: skip
+        """Run a Python method on this tick's inputs; store its q and w where the kernel reads."""
+        assert self.method.python is not None
+        st, n = self.state, self.n_guides
+        inputs = MethodInputs(
+            x_r, xd_r, means, jac, cov, st.phases.copy(), eq.mahalanobis_sq(x_r, means, cov),
+            self.dt, bool(st.mode[ifc.M_FRESH]),
+        )  # fmt: skip
+        q, w = check_outputs(self.method.name, *self.method.python(inputs), n)
+        st.method_state[:n] = q
+        st.method_state[n:] = w
 
     # ---------------------------------------------------------------- results (views)
     @property
@@ -264,13 +311,14 @@ class ParallelGuideController:
 
     @property
     def probabilities(self) -> FloatArray:
-        """p_i of eq. (21)-(22), whatever the mode."""
+        """The method's intent estimate q_i (p_i of eq. (21)-(22) for "paper"), whatever the
+        mode; it sums to 1."""
         return self.outputs.guide[:, ifc.G_P]
 
     @property
     def weights(self) -> FloatArray:
-        """Weights applied in eq. (10): p (multi), one-hot (single), zeros (none), or the
-        tank-limited blend on the way to them."""
+        """Weights applied in eq. (10): the method's (multi; p for "paper"), one-hot (single),
+        zeros (none), or the tank-limited blend on the way to them. >= 0, any sum."""
         return self.outputs.guide[:, ifc.G_W]
 
     @property
@@ -292,6 +340,12 @@ class ParallelGuideController:
     def assistance_force(self) -> FloatArray:
         """F_res of eq. (10) with the applied weights: the force the operator feels."""
         return self.outputs.vector[ifc.V_FRES]
+
+    @property
+    def removal_force(self) -> FloatArray:
+        """A method's force beyond its weighted springs, part of :attr:`assistance_force`,
+        N (``escape``'s tangent removal; zeros otherwise)."""
+        return self.outputs.vector[ifc.V_REMOVAL]
 
     @property
     def wrist_velocity(self) -> FloatArray:

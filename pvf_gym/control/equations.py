@@ -16,6 +16,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.assist import paper
+
 FloatArray = NDArray[np.float64]
 
 
@@ -97,17 +99,15 @@ def mahalanobis_sq(x_r: FloatArray, x_vm: FloatArray, cov: FloatArray) -> FloatA
 def guide_probabilities(x_r: FloatArray, x_vm: FloatArray, cov: FloatArray) -> FloatArray:
     """Eq. (21)-(22): p_i = g_i / Σ_j g_j with g_i = exp(−½ ε_iᵀ Σ_i⁻¹ ε_i).
 
-    Computed as a softmax of −½·Mahalanobis²: subtracting the smallest distance before
-    exponentiating leaves the ratio of eq. (21) unchanged but keeps the largest g at 1,
-    so guides far away give p ≈ 0 instead of 0/0.
+    The softmax itself is :func:`pvf_gym.assist.paper.probabilities`, the paper's method's
+    one equation: subtracting the smallest distance before exponentiating leaves the ratio of
+    eq. (21) unchanged but keeps the largest g at 1, so guides far away give p ≈ 0, not 0/0.
     """
-    logits = -0.5 * mahalanobis_sq(x_r, x_vm, cov)
-    g = np.exp(logits - logits.max())
-    return g / g.sum()
+    return paper.probabilities(mahalanobis_sq(x_r, x_vm, cov))
 
 
 def resultant_force(weights: FloatArray, F_vm: FloatArray) -> FloatArray:
-    """Eq. (10): F_res = Σ_i p_i F_vm,i, the probability-weighted sum of guide forces."""
+    """Eq. (10): F_res = Σ_i w_i F_vm,i, the weighted sum of guide forces (w = p in the paper)."""
     return weights @ F_vm
 
 

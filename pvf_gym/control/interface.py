@@ -10,7 +10,10 @@ Ownership, one place each:
 * the assistance mode and the active guide live in :attr:`ControllerState.mode`, written only
   by :meth:`~pvf_gym.control.controller.ParallelGuideController.set_mode`;
 * V of eq. (12), the storage H and the tank's energy live in :attr:`TickOutputs.energy`,
-  written only by the tick.
+  written only by the tick;
+* the assistance method lives in :attr:`ControllerState.mode` (its code, see
+  :mod:`pvf_gym.assist.base`), its packed parameters and its state in
+  ``method_params``/``method_state``, written only by the controller and the method.
 """
 
 from __future__ import annotations
@@ -27,10 +30,11 @@ MODE_NONE = 0
 MODE_SINGLE = 1
 MODE_MULTI = 2
 
-# ControllerState.mode: [assistance mode, active guide, fresh]. "fresh" is set by reset: the
-# first tick after it takes the weights as they are, without charging the tank.
-M_MODE, M_ACTIVE, M_FRESH = 0, 1, 2
-N_MODE = 3
+# ControllerState.mode: [assistance mode, active guide, fresh, method]. "fresh" is set by
+# reset: the first tick after it takes the weights as they are, without charging the tank.
+# "method" is the assistance method's code (pvf_gym.assist.base).
+M_MODE, M_ACTIVE, M_FRESH, M_METHOD = 0, 1, 2, 3
+N_MODE = 4
 
 # Columns of TickOutputs.guide (N, 10), per guide.
 G_PHASE, G_SDOT, G_P, G_W, G_MAHA, G_DISS = 0, 1, 2, 3, 4, 5
@@ -38,18 +42,22 @@ G_FORCE = slice(6, 9)
 G_EPS_SQ = 9
 N_GUIDE_COLS = 10
 
-# TickOutputs.vector (10,).
+# TickOutputs.vector (13,). V_REMOVAL: a method's force besides its weighted springs
+# (escape's tangent removal), part of V_FRES.
 V_FRES = slice(0, 3)
 V_XDOT = slice(3, 6)
 V_SATURATED = 6
 V_OMEGA = slice(7, 10)
-N_VECTOR = 10
+V_REMOVAL = slice(10, 13)
+N_VECTOR = 13
 
-# TickOutputs.energy (8,), J or W.
+# TickOutputs.energy (9,), J or W. E_REMOVAL: dt times the power of V_REMOVAL, J (what the
+# tank paid for it, when the tank is on).
 E_LYAPUNOV, E_STORAGE, E_TANK, E_ORIENTATION, E_POSTURE, E_DISSIPATION, E_WEIGHTS, E_KINETIC = (
     range(8)
 )
-N_ENERGY = 8
+E_REMOVAL = 8
+N_ENERGY = 9
 
 
 class TickParams(NamedTuple):
@@ -104,8 +112,9 @@ class ControllerState(NamedTuple):
     """What the tick carries from one step to the next (mutated in place).
 
     ``phases`` (N,) the carts' s_i, ``weights`` (N,) the weights applied at the last tick,
-    ``tank`` (1,) the tank's energy T in J, ``mode`` (3,) int64 (see ``M_*``), and the held
-    ``q_posture`` (nv,) and ``R_des`` (3, 3).
+    ``tank`` (1,) the tank's energy T in J, ``mode`` (4,) int64 (see ``M_*``), the held
+    ``q_posture`` (nv,) and ``R_des`` (3, 3), and the assistance method's packed parameters
+    ``method_params`` and state ``method_state`` (1-D, lengths set by the method).
     """
 
     phases: FloatArray
@@ -114,11 +123,13 @@ class ControllerState(NamedTuple):
     mode: IntArray
     q_posture: FloatArray
     R_des: FloatArray
+    method_params: FloatArray
+    method_state: FloatArray
 
 
 class TickOutputs(NamedTuple):
     """What the tick writes: ``tau`` (nv,) the motor torque (gravity is added by the
-    actuators), ``guide`` (N, 10), ``vector`` (10,) and ``energy`` (8,); see the column names."""
+    actuators), ``guide`` (N, 10), ``vector`` (13,) and ``energy`` (9,); see the column names."""
 
     tau: FloatArray
     guide: FloatArray

@@ -15,12 +15,14 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
+from pvf_gym.assist.compiled import has_removal, removal_into, weigh
 from pvf_gym.control.interface import (
     E_DISSIPATION,
     E_KINETIC,
     E_LYAPUNOV,
     E_ORIENTATION,
     E_POSTURE,
+    E_REMOVAL,
     E_STORAGE,
     E_TANK,
     E_WEIGHTS,
@@ -33,6 +35,7 @@ from pvf_gym.control.interface import (
     G_W,
     M_ACTIVE,
     M_FRESH,
+    M_METHOD,
     M_MODE,
     MODE_MULTI,
     MODE_SINGLE,
@@ -122,7 +125,6 @@ def tick(
         om[r] = acc_r
 
     # Eq. (7)-(9), eq. (32)'s dissipation and the exponent of eq. (22), guide by guide.
-    best = np.inf
     for i in range(n):
         e0 = means[i, 0] - x_r[0]
         e1 = means[i, 1] - x_r[1]
@@ -142,8 +144,6 @@ def tick(
             + c22 * e2 * e2
             + 2.0 * (c01 * e0 * e1 + c02 * e0 * e2 + c12 * e1 * e2)
         ) / det
-        if maha < best:
-            best = maha
 
         j0, j1, j2 = jac_vm[i, 0], jac_vm[i, 1], jac_vm[i, 2]
         jj = j0 * j0 + j1 * j1 + j2 * j2
@@ -167,29 +167,25 @@ def tick(
         s_new = s + s_dot * params.dt
         state.phases[i] = 0.0 if s_new < 0.0 else (1.0 if s_new > 1.0 else s_new)
 
-    # Eq. (21)-(22) as a softmax, the mode's target weights, and ΔΦ of the full change.
+    # The assistance method's intent estimate q (G_P) and the weights it asks for (G_W)
+    # (pvf_gym.assist; "paper" is eq. (21)-(22)), the mode's weights, and ΔΦ of the change.
     mode = state.mode[M_MODE]
     active = state.mode[M_ACTIVE]
-    total = 0.0
-    for i in range(n):
-        g = np.exp(-0.5 * (og[i, G_MAHA] - best))
-        og[i, G_P] = g
-        total += g
+    method = state.mode[M_METHOD]
     fresh = state.mode[M_FRESH] != 0
+    weigh(
+        method, state.method_params, state.method_state, fresh, params.dt, og[:, G_MAHA],
+        og[:, G_EPS_SQ], og[:, G_PHASE], xd, og[:, G_P], og[:, G_W],
+    )  # fmt: skip
     charge = params.energy_tank and not fresh
     d_phi = 0.0
     for i in range(n):
-        p = og[i, G_P] / total
-        og[i, G_P] = p
-        if mode == MODE_MULTI:
-            w = p
-        elif mode == MODE_SINGLE:
-            w = 1.0 if i == active else 0.0
-        else:
-            w = 0.0
-        og[i, G_W] = w
+        if mode == MODE_SINGLE:
+            og[i, G_W] = 1.0 if i == active else 0.0
+        elif mode != MODE_MULTI:
+            og[i, G_W] = 0.0
         if charge:
-            d_phi += 0.5 * k * (w - state.weights[i]) * og[i, G_EPS_SQ]
+            d_phi += 0.5 * k * (og[i, G_W] - state.weights[i]) * og[i, G_EPS_SQ]
 
     # The tank pays for a weight change that raises the potential (see tank.py).
     if charge:
@@ -215,6 +211,31 @@ def tick(
                 f_res[r] += w * og[i, G_F0 + r]
             potential += w * og[i, G_EPS_SQ]
             dissipated += w * og[i, G_DISS]
+
+    # A method's force besides its springs (escape's tangent removal) has no potential: the
+    # tank pays its power ẋ_rᵀ F over the coming step, or scales it down (see tank.py).
+    removal = 0.0
+    f_rem = out.vector[10:13]
+    for r in range(3):
+        f_rem[r] = 0.0
+    if mode == MODE_MULTI and has_removal(method):
+        removal_into(method, state.method_state, og[:, G_W], og[:, G_F0 : G_F0 + 3], jac_vm, f_rem)
+        power = f_rem[0] * xd[0] + f_rem[1] * xd[1] + f_rem[2] * xd[2]
+        if charge:
+            T = state.tank[0]
+            if power > 0.0:
+                u = (T - params.tank_min) / (RAMP_FRACTION * (params.tank_max - params.tank_min))
+                u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+                gamma = min(
+                    1.0, u * u * (3.0 - 2.0 * u), max(T - params.tank_min, 0.0) / (params.dt * power)
+                )
+                for r in range(3):
+                    f_rem[r] *= gamma
+                power *= gamma
+            state.tank[0] = T - params.dt * power
+        for r in range(3):
+            f_res[r] += f_rem[r]
+        removal = params.dt * power
 
     mqd = work[:nv, nv + 7]
     kinetic = 0.0
@@ -330,3 +351,4 @@ def tick(
     en[E_DISSIPATION] = dissipated
     en[E_WEIGHTS] = d_phi
     en[E_KINETIC] = kinetic
+    en[E_REMOVAL] = removal

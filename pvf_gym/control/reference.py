@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from pvf_gym.assist.reference import reference_removal, reference_weigh
 from pvf_gym.control import equations as eq
 from pvf_gym.control import redundancy as red
 from pvf_gym.control import tank
@@ -21,6 +22,7 @@ from pvf_gym.control.interface import (
     E_LYAPUNOV,
     E_ORIENTATION,
     E_POSTURE,
+    E_REMOVAL,
     E_STORAGE,
     E_TANK,
     E_WEIGHTS,
@@ -34,11 +36,13 @@ from pvf_gym.control.interface import (
     G_W,
     M_ACTIVE,
     M_FRESH,
+    M_METHOD,
     M_MODE,
     MODE_MULTI,
     MODE_SINGLE,
     V_FRES,
     V_OMEGA,
+    V_REMOVAL,
     V_SATURATED,
     V_XDOT,
     ControllerState,
@@ -50,13 +54,14 @@ from pvf_gym.control.interface import (
 )
 
 
-def target_weights(mode: int, active: int, p: FloatArray) -> FloatArray:
-    """The weights each assistance mode asks for: p (multi), one-hot (single), zeros (none)."""
+def target_weights(mode: int, active: int, w_method: FloatArray) -> FloatArray:
+    """The weights each assistance mode asks for: the method's (multi), one-hot on the
+    intended guide (single), zeros (none)."""
     if mode == MODE_MULTI:
-        return p.copy()
+        return w_method.copy()
     if mode == MODE_SINGLE:
-        return np.eye(len(p))[active]
-    return np.zeros(len(p))
+        return np.eye(len(w_method))[active]
+    return np.zeros(len(w_method))
 
 
 def clip_torque(
@@ -98,13 +103,19 @@ def reference_tick(
     diss = eq.guide_dissipation(xd_vm - xd_r[None, :], s_dot, p_.b, b_vm)
     state.phases[:] = eq.advance_phase(s, s_dot, p_.dt)
 
-    # Eq. (21)-(22), the mode's weights, and the tank's share of the weight change.
+    # The method's intent estimate and weights (pvf_gym.assist), the mode's weights, and the
+    # tank's share of the weight change.
     eps = means - x_r[None, :]
     eps_sq = np.einsum("ij,ij->i", eps, eps)
-    p = eq.guide_probabilities(x_r, means, cov)
-    target = target_weights(int(state.mode[M_MODE]), int(state.mode[M_ACTIVE]), p)
-    d_phi = 0.0
+    maha = eq.mahalanobis_sq(x_r, means, cov)
     fresh = bool(state.mode[M_FRESH])
+    method = int(state.mode[M_METHOD])
+    mode = int(state.mode[M_MODE])
+    p, w_method = reference_weigh(
+        method, state.method_params, state.method_state, fresh, p_.dt, maha, eps_sq, s, xd_r
+    )
+    target = target_weights(mode, int(state.mode[M_ACTIVE]), w_method)
+    d_phi = 0.0
     if fresh or not p_.energy_tank:
         w = target
     else:
@@ -115,6 +126,19 @@ def reference_tick(
     state.weights[:] = w
     state.mode[M_FRESH] = 0
     F_res = eq.resultant_force(w, F_vm)
+    # A method's force without a potential (escape's tangent removal), paid from the tank.
+    F_rem = np.zeros(3)
+    removal = 0.0
+    if mode == MODE_MULTI:
+        F_rem = reference_removal(method, state.method_state, w, F_vm, J_vm)
+        power = float(F_rem @ xd_r)
+        if p_.energy_tank and not fresh:
+            gamma = tank.removal_scale(power, p_.dt, float(state.tank[0]), p_.tank_min, p_.tank_max)
+            F_rem = gamma * F_rem
+            power *= gamma
+            state.tank[0] -= p_.dt * power
+        removal = p_.dt * power
+        F_res = F_res + F_rem
 
     # Redundancy terms with their potentials, then the torque of Section V.C.
     J6 = np.vstack([robot.jacp, robot.jacr])
@@ -145,7 +169,7 @@ def reference_tick(
     out.guide[:, G_SDOT] = s_dot
     out.guide[:, G_P] = p
     out.guide[:, G_W] = w
-    out.guide[:, G_MAHA] = eq.mahalanobis_sq(x_r, means, cov)
+    out.guide[:, G_MAHA] = maha
     out.guide[:, G_DISS] = diss
     out.guide[:, G_FORCE] = F_vm
     out.guide[:, G_EPS_SQ] = eps_sq
@@ -153,6 +177,7 @@ def reference_tick(
     out.vector[V_XDOT] = xd_r
     out.vector[V_SATURATED] = 1.0 if saturated else 0.0
     out.vector[V_OMEGA] = omega
+    out.vector[V_REMOVAL] = F_rem
     out.energy[E_LYAPUNOV] = V
     out.energy[E_STORAGE] = V + E_ori + E_post
     out.energy[E_TANK] = float(state.tank[0])
@@ -161,3 +186,4 @@ def reference_tick(
     out.energy[E_DISSIPATION] = dissipated
     out.energy[E_WEIGHTS] = d_phi
     out.energy[E_KINETIC] = 0.5 * float(qd @ robot.M @ qd)
+    out.energy[E_REMOVAL] = removal

@@ -18,9 +18,17 @@ control step, with the errors ε_i of that step, the storage jumps by
 from it: the weights move only the fraction β of the way towards the new probabilities,
 w' = w + β (p − w), with β ≤ (T − T_min)/ΔΦ so the tank never falls below T_min, and β also
 scaled by a smooth ramp as T nears T_min, so the assistance changes smoothly instead of
-stopping at a hard edge. Since w and p both sum to 1, so does w': the weights stay a
-probability, as eq. (21) requires. An empty tank therefore freezes the blend of guides the
-operator feels (the guide forces themselves keep acting) until damping refills it. The
+stopping at a hard edge. With the paper's method w and p both sum to 1, so does w': the
+weights stay a probability, as eq. (21) requires; other methods' weights (``pvf_gym.assist``)
+need not sum to 1, and the same rule applies to them. An empty tank therefore freezes the
+blend of guides the operator feels (the guide forces themselves keep acting) until damping
+refills it.
+
+**Forces without a potential.** A method may add a force F to the wrist that is not the
+gradient of any storage (``escape``'s tangent removal). Over the coming step of length h it
+does the work h ẋ_rᵀ F on the arm; the tank pays it (Ferraguti's P = F_npᵀ ẋ), F scaled by
+γ = min(1, ramp, (T − T_min)/(h ẋ_rᵀ F)) when that work is positive, and takes back
+negative work, so H + T still cannot rise. The
 tank is bounded above by T_max: dissipation beyond it is not stored (σ = 0 in Ferraguti's
 terms), which keeps the energy the tank can ever release bounded.
 """
@@ -72,6 +80,17 @@ def tank_weights(
     beta = min(1.0, tank_ramp(T, T_min, T_max), max(T - T_min, 0.0) / full)
     w_new = w_old + beta * (target - w_old)
     return w_new, beta * full
+
+
+def removal_scale(power: float, dt: float, T: float, T_min: float, T_max: float) -> float:
+    """γ in [0, 1]: the share of a force of power ``power`` (W) the tank can pay for over dt.
+
+    1 for a force that takes energy out (power ≤ 0); else limited by the ramp and by what the
+    tank holds above its floor, as :func:`tank_weights` limits β.
+    """
+    if power <= 0.0:
+        return 1.0
+    return min(1.0, tank_ramp(T, T_min, T_max), max(T - T_min, 0.0) / (dt * power))
 
 
 def tank_fill(T: float, dissipated_power: float, dt: float, T_max: float) -> float:

@@ -144,8 +144,12 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     (str), `tracking_error` (m, distance from the wrist to the intended task's reference
     path, identical in all modes), `collision` (bool: any cupboard contact during this
     step), `n_collisions` (int: collision events — transitions into contact, checked at
-    500 Hz — since reset), `guide_probabilities` (N,) and `guide_phases` (N,) (in "none"
-    mode the values the multi controller would compute, unapplied), `operator_force` (3,)
+    500 Hz — since reset), `guide_probabilities` (N,) (the assistance method's intent
+    estimate q, summing to 1: p of eq. 21-22 for `"paper"`) and `guide_phases` (N,) (in
+    "none" mode the values the multi controller would compute, unapplied), `guide_weights`
+    (N,) (the weights applied to each guide's spring-damper in eq. 10, each >= 0, any sum:
+    the method's in "multi" after the energy tank's share, the one-hot of the task's guide
+    in "single", zeros in "none"), `operator_force` (3,)
     and `assistance_force` (3,) in N, `success` (bool), `lyapunov` (V of eq. 12 with M from
     `mj_fullM` and the applied weights), `energy` (the storage H = V + the orientation and
     posture springs' potentials, J), `tank_energy` (T of the energy tank, J; 0 when the tank
@@ -160,6 +164,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     | kwarg | default | meaning |
     |---|---|---|
     | `assistance` | `"multi"` | `"none"` (gravity compensation), `"single"` (the task's guide, p = 1), `"multi"` (all guides, weighted) |
+    | `assistance_method` | `"paper"` | how "multi" weights the guides: `"paper"` (eq. 21-22), `"hard"`, `"escape"`, `"blend"`, `"confidence"` (see `pvf_gym.assist`; `pvf_gym.assist.available()` lists them), or `"MODULE:FACTORY"`, a Python method (slower: the env then runs its Python loop) |
+    | `assistance_params` | `None` | the method's parameters as a dict, `None` for its defaults (`pvf_gym.assist.defaults(name)`); for `MODULE:FACTORY` the factory's kwargs |
     | `task` | `None` | a task name (the guides' names, `env.unwrapped.tasks`), or `None` to draw one per reset |
     | `guides` | `None` | `None` (the shipped default), `"spline"`, `"learned"`, a file path, or a `GuideSet` |
     | `max_force` | 40.0 | operator force at action 1, N |
@@ -237,6 +243,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         camera: str = "overview",
         xml_file: str | os.PathLike[str] | None = None,
         show_guides: bool = True,
+        assistance_method: str = "paper",
+        assistance_params: dict[str, Any] | None = None,
     ) -> None:
         # Pickling rebuilds the env from its kwargs (Gymnasium's EzPickle convention).
         EzPickle.__init__(
@@ -252,6 +260,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             collision_penalty=collision_penalty, contact_penalty=contact_penalty,
             effort_weight=effort_weight, render_mode=render_mode, width=width, height=height,
             camera=camera, xml_file=xml_file, show_guides=show_guides,
+            assistance_method=assistance_method, assistance_params=assistance_params,
         )  # fmt: skip
         self.assistance = check_mode(assistance)
         self.scene = CupboardScene(xml_file)
@@ -314,6 +323,9 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             frozen_phases=frozen_phases,
             coriolis_compensation=coriolis_compensation,
             tank=TankConfig(bool(energy_tank), tank_min, tank_max, tank_initial),
+            method=assistance_method,
+            method_params=assistance_params,
+            guide_lengths=np.array([np.linalg.norm(np.diff(r, axis=0), axis=1).sum() for r in self._rails]),
         )
         self._references = {
             t.name: ReferencePath(self._rails[t.guide]) for t in self._tasks.values()
@@ -334,7 +346,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._physics_warning = ""
         self._goal = np.zeros(3)
         self._place = np.zeros(3)
-        self._compiled_guides = compile_guides(self.guides)
+        # The compiled loop needs guides and an assistance method with compiled forms.
+        self._compiled_guides = compile_guides(self.guides) if self.controller.compiled else None
         if not np.array_equal(self.scene.dof_ids, np.arange(nv)):
             raise ValueError(f"{self.scene.xml_path}: the arm's dofs must be the model's only dofs")
         # Everything the compiled loop and the observation kernel read or write, bound once:
@@ -611,6 +624,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             "collision": bool(collided),
             "n_collisions": int(self._n_collisions),
             "guide_probabilities": p.copy(),
+            "guide_weights": self.controller.weights.copy(),
             "guide_phases": s.copy(),
             "operator_force": self._force.copy(),
             "assistance_force": f_res.copy(),

@@ -11,7 +11,8 @@ original. A fresh env has its own such bindings, so only values are copied, in p
 * ``mjData`` whole, by ``mj_copyData`` (positions, velocities, warnings, time, the contact
   and sensor arrays, mocap bodies): into the existing buffers, so every view stays valid;
 * the controller's state, outputs and workspace (phases, weights, tank, held orientation and
-  posture, mode, the last tick's results);
+  posture, mode, the assistance method's state, the last tick's results); a Python
+  assistance method (``MODULE:FACTORY``) keeps its state in itself, so it is deep-copied;
 * every numpy array and every plain value (bool, int, float, str) the env holds itself
   (measures, goal, contact state, collision count, warning count, the reset flag), and its
   random generator.
@@ -23,6 +24,7 @@ array or a plain value is carried without a change here.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -42,6 +44,8 @@ def copy_state(src: CupboardEnv, dst: CupboardEnv, memo: dict[int, Any] | None =
         for x, y in zip(mine, theirs, strict=True):
             np.copyto(y, x)
     np.copyto(b.workspace, a.workspace)
+    if a.method.python is not None:
+        b.method = dataclasses.replace(b.method, python=copy.deepcopy(a.method.python, memo))
     own = dst.__dict__
     for key, value in src.__dict__.items():
         if isinstance(value, np.ndarray) and key in own and own[key].shape == value.shape:

@@ -58,7 +58,15 @@ from numba import njit
 from numba.typed import List
 from numpy.typing import NDArray
 
-from pvf_gym.control.interface import E_LYAPUNOV, E_STORAGE, E_TANK, G_P, G_PHASE, V_SATURATED
+from pvf_gym.control.interface import (
+    E_LYAPUNOV,
+    E_STORAGE,
+    E_TANK,
+    G_P,
+    G_PHASE,
+    G_W,
+    V_SATURATED,
+)
 from pvf_gym.envs.cupboard import CupboardEnv
 from pvf_gym.envs.observe import O_GOAL_DIST, O_SUCCESS, O_TO_GO, O_TRACKING, observe
 from pvf_gym.envs.physics import simulate_compiled
@@ -99,6 +107,7 @@ def step_batch(
     obj: np.ndarray,
     assist: np.ndarray,
     probs: np.ndarray,
+    weights: np.ndarray,
     phases: np.ndarray,
     scalars: np.ndarray,
 ) -> None:
@@ -131,6 +140,7 @@ def step_batch(
             assist[i, r] = out.vector[r]
         for g in range(out.guide.shape[0]):
             probs[i, g] = out.guide[g, G_P]
+            weights[i, g] = out.guide[g, G_W]
             phases[i, g] = out.guide[g, G_PHASE]
         scalars[i, S_TRACKING] = m[O_TRACKING]
         scalars[i, S_TO_GO] = m[O_TO_GO]
@@ -190,6 +200,11 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self.num_envs = int(num_envs)
         self.envs = [CupboardEnv(**env_kwargs) for _ in range(self.num_envs)]
         first = self.envs[0]
+        if not first.controller.compiled:
+            raise ValueError(
+                "the native vector env needs a built-in assistance method, not the Python "
+                f"method {first.controller.method.name!r}; use SyncVectorEnv"
+            )
         if not first._loop_args:
             raise ValueError(
                 "the native vector env needs guides with a compiled form (spline or GMR "
@@ -216,6 +231,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self._obj = np.zeros((n, 3))
         self._assist = np.zeros((n, 3))
         self._probs = np.zeros((n, g))
+        self._weights = np.zeros((n, g))
         self._phases = np.zeros((n, g))
         self._scalars = np.zeros((n, N_SCALARS))
         self._last_obs = np.zeros_like(self._obs)
@@ -237,7 +253,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self._kernel = bound_entry_point(step_batch, (
             self._batch, 0, n, np.ones(n, np.uint8), np.zeros((n, 3)), self._frame_skip,
             self._events, self._collided, self._warnings, self._obs, self._ee, self._obj,
-            self._assist, self._probs, self._phases, self._scalars,
+            self._assist, self._probs, self._weights, self._phases, self._scalars,
         ))  # fmt: skip
 
     @staticmethod
@@ -319,7 +335,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         outputs = (
             stepping.view(np.uint8), force, self._frame_skip, self._events, self._collided,
             self._warnings, self._obs, self._ee, self._obj, self._assist, self._probs,
-            self._phases, self._scalars,
+            self._weights, self._phases, self._scalars,
         )  # fmt: skip
         with self._catcher:
             slices = [
@@ -372,7 +388,8 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             "ee_position": self._ee.copy(), "goal_position": self._goal.copy(),
             "task": self._task.copy(), "tracking_error": s[:, S_TRACKING].copy(),
             "collision": self._collided.copy(), "n_collisions": self._n_collisions.copy(),
-            "guide_probabilities": self._probs.copy(), "guide_phases": self._phases.copy(),
+            "guide_probabilities": self._probs.copy(), "guide_weights": self._weights.copy(),
+            "guide_phases": self._phases.copy(),
             "operator_force": force,
             "assistance_force": self._assist.copy(), "success": success,
             "lyapunov": s[:, S_LYAPUNOV].copy(), "energy": s[:, S_ENERGY].copy(),

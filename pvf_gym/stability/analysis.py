@@ -82,7 +82,7 @@ def _rises(
     """Largest per-step increase of the storage S, and the steps that rise beyond ``tol``.
 
     ``d_phi[n]`` is D of eq. (14) integrated over step n → n+1, the jump of the weighted
-    potential, J; every rising step is listed with it as a power D = d_phi / h (the first
+    potential, plus the work of a method's force without a potential over that step, J; every rising step is listed with it as a power D = d_phi / h (the first
     ``MAX_LISTED_RISES``; the counts cover all). ``d_in_storage`` is the part of that jump
     S itself carries (all of it without the tank, none with it: the tank pays it), so
     ``rises_beyond_D`` counts the steps D does not account for.
@@ -134,6 +134,9 @@ def analyse_trial(tr: Trace, c: ModelConstants, names: Sequence[str]) -> dict[st
     # D of eq. (14) over step n -> n+1 in discrete time: the weights jump at tick n+1,
     # with that tick's errors, by exactly ½ k Σ (w_{n+1} − w_n) ‖ε_{n+1}‖².
     d_phi = 0.5 * c.k * np.einsum("ti,ti->t", np.diff(tr.w, axis=0), e2[1:])
+    # Work a method's force without a potential does over step n -> n+1 (escape's tangent
+    # removal), computed by tick n: with D the whole non-passive injection of the step.
+    injected = d_phi + tr.removal[:-1]
 
     # Ḣ at each state with the weights held: every power term of the model (11) and the
     # controller (the motor torque holds the guide force, the moment, posture and dampers).
@@ -162,14 +165,14 @@ def analyse_trial(tr: Trace, c: ModelConstants, names: Sequence[str]) -> dict[st
     bad = tr.contact | tr.constrained
     ok = ~(bad[:-1] | bad[1:])
     physical = {"paper": tr.V, "full": tr.H}
-    d_in_storage = np.zeros_like(d_phi) if c.energy_tank else d_phi
+    d_in_storage = np.zeros_like(injected) if c.energy_tank else injected
     candidates = {
         cand: _rises(
             physical[cand] + tr.T,
             (h * h * w2) * np.abs(physical[cand]) + ABS_TOLERANCE,
             ok,
             h,
-            d_phi,
+            injected,
             d_in_storage,
         )  # fmt: skip
         for cand in CANDIDATES
@@ -180,7 +183,7 @@ def analyse_trial(tr: Trace, c: ModelConstants, names: Sequence[str]) -> dict[st
     # earned so far: H_n + T_{n-1} − d_phi_n (the reset tick fills nothing).
     earned_violations = None
     if c.energy_tank and T > 1:
-        earned = tr.H + np.concatenate([tr.T[:1], tr.T[:-1] - tr.d_phi[1:]])
+        earned = tr.H + np.concatenate([tr.T[:1], tr.T[:-1] - tr.d_phi[1:] - tr.removal[1:]])
         earned_tol = (h * h * w2) * np.abs(tr.H) + ABS_TOLERANCE
         earned_violations = int(np.sum(ok & (np.diff(earned) > earned_tol[:-1])))
     # The integration residual: ΔH_n − D_n − h Ḣ_n with the weights' exact discrete jump
@@ -240,6 +243,7 @@ def analyse_trial(tr: Trace, c: ModelConstants, names: Sequence[str]) -> dict[st
             ),
             "weight_changes": float(d_phi.sum()),
             "weight_injection": float(np.maximum(d_phi, 0.0).sum()),
+            "removal_work": float(tr.removal[:-1].sum()),
         },
         "max_positive_D": float(np.max(np.where(ok, d_phi, 0.0), initial=0.0)) / h,
         "earned_tank_violating_steps": earned_violations,

@@ -181,6 +181,8 @@ class StabilityRun:
     kb_sweep: tuple[float, ...] = ()
     frozen_sweep: bool = False
     sweep_trials: int = 40
+    assistance_method: str = "paper"
+    assistance_params: dict[str, Any] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 
 
@@ -205,7 +207,9 @@ def run_stability(
         return run_trials(make_specs(n, run.seed, cfg, n_traces), run.workers, wrap)
 
     base = TrialConfig(k=run.k, b=run.b, frozen_phases=run.frozen, energy_tank=run.energy_tank,
-                       seconds=run.seconds, qvel_scale=run.qvel_scale, guides=run.guides)  # fmt: skip
+                       seconds=run.seconds, qvel_scale=run.qvel_scale, guides=run.guides,
+                       assistance_method=run.assistance_method,
+                       assistance_params=run.assistance_params)  # fmt: skip
     trials = batch(base, run.trials, run.n_traces, "trials")
 
     def summary(rows: list[dict[str, Any]]) -> dict[str, Any]:

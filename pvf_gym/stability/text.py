@@ -22,6 +22,7 @@ WORK_LABELS = {
     "joint_friction": "joint friction",
     "weight_changes": "weight changes (D of eq. 14)",
     "weight_injection": "weight changes that raised the storage (D > 0)",
+    "removal_work": "a method's force without a potential (escape's tangent removal)",
 }
 """The mean work terms per trial (keys of ``stability.json``'s ``mean_work``)."""
 
@@ -40,12 +41,15 @@ def summary_lines(
         for name, k in res["converged"].items()
     )
     mechanisms = "fixed (Section V.A)" if frozen else "moving (Section V.C)"
+    method = res.get("parameters", {}).get("assistance_method", "paper")
     lines = [
         f"{count(n, 'trial')} of {seconds:g} s on {count(workers, 'worker')}: {wall:.1f} s",
         f"where the arm came to rest (final p > {CONVERGED_P:g}): {converged}",
         f"virtual mechanisms {mechanisms}, energy tank {'on' if tank else 'off'}; storages "
         "checked at every step (* = the summary's --storage):",
     ]
+    if method != "paper":
+        lines.insert(2, f"assistance method in 'multi': {method}")
     for name, c in res["candidates"].items():
         mark = "*" if name == res["storage"] else " "
         lines += [

@@ -107,6 +107,8 @@ class TrialConfig:
             None = the rails' bounds widened by ``margin``.
         margin: widening of the default region, m.
         clearance: starts closer than this to the cupboard are redrawn, m.
+        assistance_method, assistance_params: the env's kwargs of the same names: how
+            "multi" weights the guides (``pvf_gym.assist``).
     """
 
     k: float = 700.0
@@ -119,6 +121,8 @@ class TrialConfig:
     region: tuple[float, float, float, float] | None = None
     margin: float = 0.08
     clearance: float = 0.01
+    assistance_method: str = "paper"
+    assistance_params: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
         for name in ("k", "b", "seconds"):
@@ -145,7 +149,10 @@ class Trace:
     ``V``, ``H``, ``T`` are the env's ``info["lyapunov"]``, ``info["energy"]`` and
     ``info["tank_energy"]``; ``p`` the probabilities of eq. (21), ``w`` the weights the
     controller applied (they lag ``p`` while the tank pays for a change), ``d_phi`` the
-    env's own weight-change energy of that tick (0 without the tank); ``tau`` the motor
+    env's own weight-change energy of that tick (0 without the tank), ``removal`` the work
+    over the coming step of a method's force without a potential (``escape``'s tangent
+    removal, ``controller.outputs.energy[E_REMOVAL]``; paid from the tank when it is on);
+    ``tau`` the motor
     torque u − g(q) (the actuators add g); ``constrained`` any active MuJoCo constraint
     (contact or joint limit), ``saturated`` a clipped torque.
     """
@@ -156,6 +163,7 @@ class Trace:
     p: FloatArray
     w: FloatArray
     d_phi: FloatArray
+    removal: FloatArray
     s: FloatArray
     s_dot: FloatArray
     x: FloatArray
@@ -201,7 +209,11 @@ _ENVS: dict[tuple[Any, ...], Any] = {}
 
 def _make_env(config: TrialConfig) -> Any:
     """One env per distinct config and process, reused across that process's trials."""
-    key = (config.k, config.b, config.frozen_phases, config.energy_tank, config.guides)
+    params = tuple(sorted((config.assistance_params or {}).items()))
+    key = (
+        config.k, config.b, config.frozen_phases, config.energy_tank, config.guides,
+        config.assistance_method, params,
+    )  # fmt: skip
     if key not in _ENVS:
         import gymnasium as gym
 
@@ -211,7 +223,8 @@ def _make_env(config: TrialConfig) -> Any:
         _ENVS[key] = gym.make(
             pvf_gym.ENV_ID, assistance="multi", guides=config.guides, k=config.k, b=config.b,
             frozen_phases=config.frozen_phases, energy_tank=config.energy_tank, frame_skip=1,
-            max_episode_steps=10 * steps,
+            max_episode_steps=10 * steps, assistance_method=config.assistance_method,
+            assistance_params=config.assistance_params,
         )  # fmt: skip
     return _ENVS[key]
 
@@ -248,7 +261,7 @@ def record_trial(spec: TrialSpec) -> tuple[Trace, ModelConstants, dict[str, Any]
 
     Returns the trace, the constants the analysis needs, and the start description.
     """
-    from pvf_gym.control.interface import E_WEIGHTS
+    from pvf_gym.control.interface import E_REMOVAL, E_WEIGHTS
 
     cfg = spec.config
     rng = np.random.default_rng(spec.seed)
@@ -262,7 +275,8 @@ def record_trial(spec: TrialSpec) -> tuple[Trace, ModelConstants, dict[str, Any]
     rows = n_steps + 1
     tr = Trace(
         V=np.zeros(rows), H=np.zeros(rows), T=np.zeros(rows), p=np.zeros((rows, n_g)),
-        w=np.zeros((rows, n_g)), d_phi=np.zeros(rows), s=np.zeros((rows, n_g)),
+        w=np.zeros((rows, n_g)), d_phi=np.zeros(rows), removal=np.zeros(rows),
+        s=np.zeros((rows, n_g)),
         s_dot=np.zeros((rows, n_g)), x=np.zeros((rows, 3)), q=np.zeros((rows, nv)),
         qd=np.zeros((rows, nv)), M=np.zeros((rows, nv, nv)), J=np.zeros((rows, 6, nv)),
         R=np.zeros((rows, 3, 3)), tau=np.zeros((rows, nv)), means=np.zeros((rows, n_g, 3)),
@@ -289,6 +303,7 @@ def record_trial(spec: TrialSpec) -> tuple[Trace, ModelConstants, dict[str, Any]
         tr.p[n] = info["guide_probabilities"]
         tr.w[n] = ctrl.weights
         tr.d_phi[n] = ctrl.outputs.energy[E_WEIGHTS]
+        tr.removal[n] = ctrl.outputs.energy[E_REMOVAL]
         tr.s[n] = info["guide_phases"]
         tr.s_dot[n] = ctrl.phase_velocities
         tr.x[n] = info["ee_position"]

@@ -1,0 +1,63 @@
+"""The built-in methods behind one compiled entry point, chosen by code in the physics loop.
+
+:func:`weigh` is what the controller kernel calls at every tick: one fixed signature for
+every method, so the env's physics loop is one compiled function whatever the method, and
+choosing a method costs an integer compare per tick. :func:`removal_into` adds the force
+terms a method has besides its weights (only ``escape``'s tangent removal).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numba import njit
+
+from pvf_gym.assist import blend, confidence, escape, hard, paper
+from pvf_gym.assist.base import BLEND, CONFIDENCE, ESCAPE, EXTERNAL, HARD, PAPER
+
+
+@njit(cache=True, error_model="numpy")
+def weigh(
+    code: int, params: np.ndarray, state: np.ndarray, fresh: bool, dt: float,
+    maha: np.ndarray, eps_sq: np.ndarray, phases: np.ndarray, xd: np.ndarray,
+    q: np.ndarray, w: np.ndarray,
+) -> None:  # fmt: skip
+    """Write the intent estimate ``q`` and the weights asked for ``w`` (N,); advance ``state``.
+
+    ``maha`` the squared Mahalanobis distances of eq. (22), ``eps_sq`` the squared distances
+    to the carts, ``phases`` the carts' phases the guides were evaluated at, ``xd`` the
+    wrist velocity; all (N,) but ``xd`` (3,).
+    """
+    if code == PAPER:
+        paper.step(maha, q, w)
+    elif code == HARD:
+        hard.step(params, state, fresh, maha, q, w)
+    elif code == ESCAPE:
+        escape.step(params, state, fresh, dt, eps_sq, q, w)
+    elif code == BLEND:
+        blend.step(params, state, fresh, dt, eps_sq, phases, xd, q, w)
+    elif code == CONFIDENCE:
+        confidence.step(params, maha, q, w)
+    elif code == EXTERNAL:
+        n = q.shape[0]
+        for i in range(n):
+            q[i] = state[i]
+            w[i] = state[n + i]
+
+
+@njit(cache=True, error_model="numpy")
+def has_removal(code: int) -> bool:
+    """Whether the method adds a force term besides its weights."""
+    return code == ESCAPE
+
+
+@njit(cache=True, error_model="numpy")
+def removal_into(
+    code: int, state: np.ndarray, w: np.ndarray, forces: np.ndarray, jac_vm: np.ndarray,
+    out: np.ndarray,
+) -> None:  # fmt: skip
+    """The method's extra force on the wrist (3,) into ``out``, given the applied weights."""
+    if code == ESCAPE:
+        escape.removal_into(w, forces, jac_vm, state, out)
+    else:
+        for r in range(3):
+            out[r] = 0.0

@@ -1,0 +1,43 @@
+"""The built-in methods in plain numpy, dispatched by code: the reference of :mod:`.compiled`.
+
+Each method's reference is assembled from the small functions of its own module, which hold
+one equation each; ``tests/test_assist.py`` holds the compiled forms equal to these to
+1e-12 and these to hand computations.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from pvf_gym.assist import blend, confidence, escape, hard, paper
+from pvf_gym.assist.base import BLEND, CONFIDENCE, ESCAPE, EXTERNAL, HARD, PAPER, FloatArray
+
+
+def reference_weigh(
+    code: int, params: FloatArray, state: FloatArray, fresh: bool, dt: float,
+    maha: FloatArray, eps_sq: FloatArray, phases: FloatArray, xd: FloatArray,
+) -> tuple[FloatArray, FloatArray]:  # fmt: skip
+    """(q, w) of the method ``code``; advances ``state`` in place, as :func:`compiled.weigh`."""
+    if code == PAPER:
+        return paper.reference(maha)
+    if code == HARD:
+        return hard.reference(maha, params, state, fresh)
+    if code == ESCAPE:
+        return escape.reference(eps_sq, params, state, fresh, dt)
+    if code == BLEND:
+        return blend.reference(eps_sq, phases, xd, params, state, fresh, dt)
+    if code == CONFIDENCE:
+        return confidence.reference(maha, params)
+    if code == EXTERNAL:
+        n = len(maha)
+        return state[:n].copy(), state[n : 2 * n].copy()
+    raise ValueError(f"unknown method code {code}")
+
+
+def reference_removal(
+    code: int, state: FloatArray, w: FloatArray, forces: FloatArray, jac_vm: FloatArray
+) -> FloatArray:
+    """The method's extra force on the wrist (3,), given the applied weights."""
+    if code == ESCAPE:
+        return escape.tangent_removal(w, forces, jac_vm, state)
+    return np.zeros(3)
