@@ -194,7 +194,7 @@ def test_single_and_none_ignore_the_method_weights(mode: str) -> None:
 
 
 def test_escape_removal_is_paid_from_the_tank_and_stops_when_it_is_empty() -> None:
-    # Two rails crossing at the wrist, the wrist moving along rail 0 away from both carts.
+    # The wrist moves along rail 0, near its cart, the active guide.
     def run(tank: float) -> ParallelGuideController:
         ctrl = ParallelGuideController(2, np.full(7, 1e6), DT, method="escape",
                                        tank=TankConfig(True, 0.05, 2.0, 1.0))  # fmt: skip
@@ -202,14 +202,23 @@ def test_escape_removal_is_paid_from_the_tank_and_stops_when_it_is_empty() -> No
         J = np.zeros((6, 7))
         J[:3, :3] = np.eye(3)
         qd = np.array([0.3, 0.1, 0.0, 0, 0, 0, 0])
-        means = np.array([[0.0, 0.02, 0.0], [0.03, 0.0, 0.01]])
-        jac = np.array([[1.0, 0.0, 0.0], [0.7, 0.7, 0.0]])
+        # Cart 1 trails the wrist along rail 0 and cannot follow (its rail is vertical): its
+        # pull along rail 0 brakes the wrist, and removing it injects energy.
+        means = np.array([[0.0, 0.02, 0.0], [-0.03, 0.0, 0.01]])
+        jac = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
         cov = np.stack([np.eye(3) * 1e-3] * 2)
         for t in range(30):
-            if t == 1:
+            if t == 29:
                 ctrl.state.tank[0] = tank
+            before = float(ctrl.state.tank[0])
             ctrl.tick(np.zeros(3), np.eye(3), J[:3], J[3:], np.eye(7), np.zeros(7), np.zeros(7),
                       np.zeros(7), qd, means, jac, cov)  # fmt: skip
+            # The tank's budget of the tick: minus the weight change and the removal's work,
+            # plus the dampers' dissipation, capped.
+            e = ctrl.outputs.energy
+            budget = before - e[ifc.E_WEIGHTS] - e[ifc.E_REMOVAL] + DT * e[ifc.E_DISSIPATION]
+            if t > 0:
+                assert ctrl.tank_energy == pytest.approx(min(budget, 2.0), rel=1e-12)
         return ctrl
 
     full = run(2.0)
@@ -217,9 +226,9 @@ def test_escape_removal_is_paid_from_the_tank_and_stops_when_it_is_empty() -> No
     power = float(f_rem @ full.wrist_velocity)
     assert np.linalg.norm(f_rem) > 0.01
     assert full.outputs.energy[ifc.E_REMOVAL] == pytest.approx(DT * power, rel=1e-12)
-    empty = run(0.05)  # at the floor: the removal is scaled to nothing if it would cost
-    if power > 0:
-        assert np.linalg.norm(empty.removal_force) < 1e-9
+    assert power > 0.0  # this motion makes the removal inject energy
+    empty = run(0.05)  # at the floor at the last tick: the tank cannot pay, no removal force
+    assert np.linalg.norm(empty.removal_force) < 1e-9
 
 
 # --------------------------------------------------------------- registry and errors
