@@ -4,6 +4,7 @@ the controller tick of every method against the reference tick, and the registry
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -256,6 +257,7 @@ class Broken:
         ("hard", {"margin": 1.5}, r"margin=1.5 must lie in \[0, 1\)"),
         ("blend", {"arbitration": "bold"}, r"arbitration='bold'; valid: timid, aggressive"),
         ("escape", {"rate": -1.0}, r"rate=-1.0 must be a finite number > 0"),
+        ("escape", {"rate": "fast"}, r"assistance_params of method 'escape': could not convert"),
         ("tests.test_assist:Broken", None, r"'tests.test_assist:Broken' failed: RuntimeError: no calibration file found"),
         ("no_such_module_xyz:make", None, r"'no_such_module_xyz:make': cannot import it"),
         ("math:pi", None, r"'math:pi' failed: TypeError"),
@@ -266,3 +268,22 @@ def test_bad_method_or_parameter_is_one_valueerror_line(method: str, params: dic
     with pytest.raises(ValueError, match=match) as err:
         assist.resolve(method, params)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [(["--method", "nope"], "unknown assistance_method 'nope'; valid: paper"),
+     (["--method", "hard", "--method-param", "margn=0.1"], r"unknown assistance_params \['margn'\]"),
+     (["--method", "tests.test_assist:Broken"], "failed: RuntimeError: no calibration file found")],
+)  # fmt: skip
+def test_pvf_stability_refuses_a_bad_method_in_one_line(
+    argv: list[str], match: str, capsys: pytest.CaptureFixture[str], tmp_path: object
+) -> None:
+    from pvf_gym.cli import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["stability", *argv, "--out", str(tmp_path), "--trials", "1"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pvf stability: ")
+    assert re.search(match, err)

@@ -124,7 +124,7 @@ def resolve(method: str = "paper", params: Mapping[str, Any] | None = None) -> A
         try:
             module.check(merged)
         except (TypeError, ValueError) as err:
-            raise ValueError(f"assistance_params of {_one_line(err)}") from err
+            raise ValueError(f"assistance_params of method {method!r}: {_one_line(err)}") from err
         return AssistanceChoice(method, code, merged)
     if method in _USER:
         return AssistanceChoice(method, EXTERNAL, given, _build(method, _USER[method], given))

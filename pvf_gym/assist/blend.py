@@ -47,12 +47,12 @@ def check(params: Mapping[str, float | str]) -> None:
     """β > 0, ramp in (0, 1), arbitration one of :data:`ARBITRATIONS`."""
     beta, ramp = float(params["beta"]), float(params["ramp"])
     if not (math.isfinite(beta) and beta > 0.0):
-        raise ValueError(f"blend: beta={beta!r} must be a finite number > 0 (1/m)")
+        raise ValueError(f"beta={beta!r} must be a finite number > 0 (1/m)")
     if not 0.0 < ramp < 1.0:
-        raise ValueError(f"blend: ramp={ramp!r} must lie in (0, 1)")
+        raise ValueError(f"ramp={ramp!r} must lie in (0, 1)")
     if params["arbitration"] not in ARBITRATIONS:
         raise ValueError(
-            f"blend: arbitration={params['arbitration']!r}; valid: {', '.join(ARBITRATIONS)}"
+            f"arbitration={params['arbitration']!r}; valid: {', '.join(ARBITRATIONS)}"
         )
 
 

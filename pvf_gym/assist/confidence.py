@@ -29,7 +29,7 @@ def check(params: Mapping[str, float | str]) -> None:
     """``power`` > 0 and finite."""
     v = float(params["power"])
     if not (math.isfinite(v) and v > 0.0):
-        raise ValueError(f"confidence: power={v!r} must be a finite number > 0")
+        raise ValueError(f"power={v!r} must be a finite number > 0")
 
 
 def pack(params: Mapping[str, float | str], lengths: FloatArray) -> FloatArray:

@@ -52,7 +52,7 @@ def check(params: Mapping[str, float | str]) -> None:
     for key in ("escape_factor", "rate"):
         v = float(params[key])
         if not (math.isfinite(v) and v > 0.0):
-            raise ValueError(f"escape: {key}={v!r} must be a finite number > 0")
+            raise ValueError(f"{key}={v!r} must be a finite number > 0")
 
 
 def pack(params: Mapping[str, float | str], lengths: FloatArray) -> FloatArray:

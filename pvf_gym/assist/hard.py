@@ -33,7 +33,7 @@ def check(params: Mapping[str, float | str]) -> None:
     """``margin`` in [0, 1): a margin of 1 would never switch."""
     m = float(params["margin"])
     if not 0.0 <= m < 1.0:
-        raise ValueError(f"hard: margin={m!r} must lie in [0, 1)")
+        raise ValueError(f"margin={m!r} must lie in [0, 1)")
 
 
 def pack(params: Mapping[str, float | str], lengths: FloatArray) -> FloatArray:
