@@ -202,7 +202,9 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
 
     * v0: initial release. Since then, and still v0 (no release was published): the
       controller compensates g(q) only and is passive (rotational spring, self-motion and
-      wrist dampers, optional energy tank); `info` gained `energy` and `tank_energy`.
+      wrist dampers, optional energy tank); `info` gained `energy` and `tank_energy`;
+      assistance methods as plug-ins (`assistance_method`, `assistance_params`, default
+      `"paper"`: unchanged results) and `info["guide_weights"]`.
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -325,7 +327,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             tank=TankConfig(bool(energy_tank), tank_min, tank_max, tank_initial),
             method=assistance_method,
             method_params=assistance_params,
-            guide_lengths=np.array([np.linalg.norm(np.diff(r, axis=0), axis=1).sum() for r in self._rails]),
+            guide_lengths=np.array([np.linalg.norm(np.diff(r, axis=0), axis=1).sum()
+                                    for r in self._rails]),  # fmt: skip
         )
         self._references = {
             t.name: ReferencePath(self._rails[t.guide]) for t in self._tasks.values()
