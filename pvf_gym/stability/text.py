@@ -66,7 +66,9 @@ def summary_lines(
         "tolerance (below 1: the tolerance covers it)",
         "mean work per trial: "
         + ", ".join(
-            f"{WORK_LABELS.get(key, key)} {value:.3g} J" for key, value in res["mean_work"].items()
+            f"{WORK_LABELS.get(key, key)} {value:.3g} J"
+            for key, value in res["mean_work"].items()
+            if key != "removal_work" or value != 0.0  # only methods with such a force
         ),
     ]
     return lines
