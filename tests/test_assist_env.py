@@ -110,3 +110,22 @@ def test_every_method_is_passive_with_the_tank(method: str, guides: str | None, 
     assert res["tank_weight_energy_mismatch"] < 1e-9
     if exercised is not None:
         assert abs(res["work"][exercised]) > 1e-3
+
+
+def test_the_native_vector_env_runs_a_builtin_method_as_single_envs_do() -> None:
+    from pvf_gym.envs.vector import CupboardVectorEnv
+
+    kwargs = {"task": "upper", "assistance_method": "blend", "energy_tank": True}
+    vec = CupboardVectorEnv(num_envs=2, **kwargs)
+    singles = [gym.make(pvf_gym.ENV_ID, **kwargs).unwrapped for _ in range(2)]
+    vec.reset(seed=4)
+    for i, env in enumerate(singles):
+        env.reset(seed=4 + i)
+    for _ in range(6):
+        _, _, _, _, infos = vec.step(np.stack([PUSH, -PUSH]))
+        for i, env in enumerate(singles):
+            info = env.step(PUSH if i == 0 else -PUSH)[4]
+            np.testing.assert_array_equal(infos["guide_weights"][i], info["guide_weights"])
+            np.testing.assert_array_equal(infos["guide_probabilities"][i], info["guide_probabilities"])
+    with pytest.raises(ValueError, match="needs a built-in assistance method"):
+        CupboardVectorEnv(num_envs=1, assistance_method="tests.test_assist_env:PyPaper")
