@@ -35,16 +35,27 @@ def test_paper_is_the_softmax_of_eq_22() -> None:
 
 
 def test_hard_holds_its_guide_until_another_beats_it_by_the_margin() -> None:
-    params, state = hard.pack({"margin": 0.2}, np.ones(2)), np.zeros(1)
+    params, state = hard.pack({"margin": 0.2, "switch_time": 0.0}, np.ones(2)), np.zeros(3)
     held = []
     for p, fresh in [([0.55, 0.45], True), ([0.45, 0.55], False), ([0.42, 0.58], False),
                      ([0.30, 0.70], False), ([0.55, 0.45], False), ([0.65, 0.35], False)]:  # fmt: skip
-        q, w = hard.reference(_maha_for(p), params, state, fresh)
+        q, w = hard.reference(_maha_for(p), params, state, fresh, DT)
         assert q == pytest.approx(p, rel=1e-12) and w.sum() == 1.0
         held.append(int(np.argmax(w)))
     # 0.55 < 0.45 + 0.2 and 0.58 < 0.42 + 0.2 hold guide 0; 0.70 > 0.50 switches; back at
     # 0.55 vs 0.45 + 0.2 it stays on 1; 0.65 > 0.35 + 0.2 switches back.
     assert held == [0, 0, 0, 1, 1, 0]
+
+
+def test_hard_cross_fades_to_the_new_guide_over_its_switch_time() -> None:
+    params, state = hard.pack({"margin": 0.2, "switch_time": 0.01}, np.ones(2)), np.zeros(3)
+    _, w = hard.reference(_maha_for([0.9, 0.1]), params, state, True, DT)
+    np.testing.assert_array_equal(w, [1.0, 0.0])  # a reset takes the one-hot at once
+    _, w = hard.reference(_maha_for([0.1, 0.9]), params, state, False, DT)
+    assert w == pytest.approx([0.8, 0.2], rel=1e-12)  # dt/τ = 0.2 of the way
+    _, w = hard.reference(_maha_for([0.1, 0.9]), params, state, False, DT)
+    assert w == pytest.approx([0.64, 0.36], rel=1e-12)
+    assert state[0] == 1.0
 
 
 def test_confidence_scales_p_by_one_minus_normalised_entropy() -> None:
@@ -237,7 +248,7 @@ def test_available_lists_the_builtins_and_defaults_are_copies() -> None:
     assert assist.available()[:5] == METHODS
     d = assist.defaults("hard")
     d["margin"] = 0.9
-    assert assist.defaults("hard") == {"margin": 0.2}
+    assert assist.defaults("hard") == {"margin": 0.2, "switch_time": 0.05}
     assert assist.resolve("escape", {"rate": 5.0}).params == {"escape_factor": 20.0, "rate": 5.0}
 
 

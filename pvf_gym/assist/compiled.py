@@ -30,7 +30,7 @@ def weigh(
     if code == PAPER:
         paper.step(maha, q, w)
     elif code == HARD:
-        hard.step(params, state, fresh, maha, q, w)
+        hard.step(params, state, fresh, dt, maha, q, w)
     elif code == ESCAPE:
         escape.step(params, state, fresh, dt, eps_sq, q, w)
     elif code == BLEND:

@@ -21,7 +21,7 @@ def reference_weigh(
     if code == PAPER:
         return paper.reference(maha)
     if code == HARD:
-        return hard.reference(maha, params, state, fresh)
+        return hard.reference(maha, params, state, fresh, dt)
     if code == ESCAPE:
         return escape.reference(eps_sq, params, state, fresh, dt)
     if code == BLEND:
