@@ -147,10 +147,12 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     (str), `tracking_error` (m, distance from the wrist to the intended task's reference
     path, identical in all modes), `collision` (bool: any cupboard contact during this
     step), `n_collisions` (int: collision events — transitions into contact, checked at
-    500 Hz — since reset), `guide_probabilities` (N,) and `guide_phases` (N,) (in "none"
-    mode the values the multi controller would compute, unapplied), `guide_weights` (N,)
-    (the weight applied to each guide's spring-damper: p_i in "multi", one-hot in
-    "single", zeros in "none"), `operator_force` (3,)
+    500 Hz — since reset), `guide_probabilities` (N,) (the assistance method's intent
+    estimate q, summing to 1: p of eq. 21-22 for `"paper"`) and `guide_phases` (N,) (in
+    "none" mode the values the multi controller would compute, unapplied), `guide_weights`
+    (N,) (the weights applied to each guide's spring-damper in eq. 10, each >= 0, any sum:
+    the method's in "multi" after the energy tank's share, the one-hot of the task's guide
+    in "single", zeros in "none"), `operator_force` (3,)
     and `assistance_force` (3,) in N, `success` (bool), `lyapunov` (V of eq. 12 with M from
     `mj_fullM` and the applied weights), `energy` (the storage H = V + the orientation and
     posture springs' potentials, J), `tank_energy` (T of the energy tank, J; 0 when the tank
@@ -165,6 +167,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     | kwarg | default | meaning |
     |---|---|---|
     | `assistance` | `"multi"` | the default mode of each episode (reset option `assistance` overrides it): `"none"` (gravity compensation), `"single"` (the task's guide, p = 1), `"multi"` (all guides, weighted) |
+    | `assistance_method` | `"paper"` | how "multi" weights the guides: `"paper"` (eq. 21-22), `"hard"`, `"escape"`, `"blend"`, `"confidence"` (see `pvf_gym.assist`; `pvf_gym.assist.available()` lists them), or `"MODULE:FACTORY"`, a Python method (slower: the env then runs its Python loop) |
+    | `assistance_params` | `None` | the method's parameters as a dict, `None` for its defaults (`pvf_gym.assist.defaults(name)`); for `MODULE:FACTORY` the factory's kwargs |
     | `task` | `None` | a task name (the guides' names, `env.unwrapped.tasks`), or `None` to draw one per reset |
     | `guides` | `None` | `None` (the shipped default), `"spline"`, `"learned"`, a file path, or a `GuideSet` |
     | `max_force` | 40.0 | operator force at action 1, N |
@@ -212,7 +216,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     * v0: initial release. Since then, and still v0 (no release was published): the
       controller compensates g(q) only and is passive (rotational spring, self-motion and
       wrist dampers, optional energy tank); `info` gained `energy`, `tank_energy` and
-      `guide_weights`; the mode became a reset option (`assistance`).
+      `guide_weights`; the mode became a reset option (`assistance`); assistance methods as
+      plug-ins (`assistance_method`, `assistance_params`, default `"paper"`).
     """
 
     metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
@@ -253,6 +258,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         camera: str = "overview",
         xml_file: str | os.PathLike[str] | None = None,
         show_guides: bool = True,
+        assistance_method: str = "paper",
+        assistance_params: dict[str, Any] | None = None,
     ) -> None:
         # Pickling rebuilds the env from its kwargs (Gymnasium's EzPickle convention).
         EzPickle.__init__(
@@ -268,6 +275,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             collision_penalty=collision_penalty, contact_penalty=contact_penalty,
             effort_weight=effort_weight, render_mode=render_mode, width=width, height=height,
             camera=camera, xml_file=xml_file, show_guides=show_guides,
+            assistance_method=assistance_method, assistance_params=assistance_params,
         )  # fmt: skip
         # The kwarg is only the default of reset's "assistance" option: the episode's mode
         # itself lives once, in the controller's state (see the ``assistance`` property).
@@ -332,6 +340,10 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             frozen_phases=frozen_phases,
             coriolis_compensation=coriolis_compensation,
             tank=TankConfig(bool(energy_tank), tank_min, tank_max, tank_initial),
+            method=assistance_method,
+            method_params=assistance_params,
+            guide_lengths=np.array([np.linalg.norm(np.diff(r, axis=0), axis=1).sum()
+                                    for r in self._rails]),  # fmt: skip
         )
         self._references = {
             t.name: ReferencePath(self._rails[t.guide]) for t in self._tasks.values()
@@ -350,7 +362,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._measures = np.zeros(4)
         self._goal = np.zeros(3)
         self._place = np.zeros(3)
-        self._compiled_guides = compile_guides(self.guides)
+        # The compiled loop needs guides and an assistance method with compiled forms.
+        self._compiled_guides = compile_guides(self.guides) if self.controller.compiled else None
         if not np.array_equal(self.scene.dof_ids, np.arange(nv)):
             raise ValueError(f"{self.scene.xml_path}: the arm's dofs must be the model's only dofs")
         # Everything the compiled loop and the observation kernel read or write, bound once:

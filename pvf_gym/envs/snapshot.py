@@ -11,7 +11,8 @@ original. A fresh env has its own such bindings, so only values are copied, in p
 * ``mjData`` whole, by ``mj_copyData`` (positions, velocities, warnings, time, the contact
   and sensor arrays, mocap bodies): into the existing buffers, so every view stays valid;
 * the controller's state, outputs and workspace (phases, weights, tank, held orientation and
-  posture, mode, the last tick's results);
+  posture, mode, the assistance method's state, the last tick's results); a Python
+  assistance method (``MODULE:FACTORY``) keeps its state in itself, so it is deep-copied;
 * the step core's episode state (:meth:`~pvf_gym.envs.core.StepCore.copy_from`: counters,
   the last observation and step results, the task);
 * every numpy array and every plain value (bool, int, float, str) the env holds itself
@@ -24,6 +25,7 @@ array or a plain value is carried without a change here.
 from __future__ import annotations
 
 import copy
+import dataclasses
 from typing import TYPE_CHECKING, Any
 
 import mujoco
@@ -44,6 +46,8 @@ def copy_state(src: CupboardEnv, dst: CupboardEnv, memo: dict[int, Any] | None =
             np.copyto(y, x)
     np.copyto(b.workspace, a.workspace)
     dst.core.copy_from(src.core)
+    if a.method.python is not None:
+        b.method = dataclasses.replace(b.method, python=copy.deepcopy(a.method.python, memo))
     own = dst.__dict__
     for key, value in src.__dict__.items():
         if isinstance(value, np.ndarray) and key in own and own[key].shape == value.shape:
