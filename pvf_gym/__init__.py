@@ -2,10 +2,17 @@
 
 Importing the package registers ``pvf_gym/Cupboard-v0`` with Gymnasium, so both
 ``gym.make("pvf_gym/Cupboard-v0")`` (after ``import pvf_gym``) and
-``gym.make("pvf_gym:pvf_gym/Cupboard-v0")`` work.
+``gym.make("pvf_gym:pvf_gym/Cupboard-v0")`` work. It registers the other shipped scenes
+too, each the same env with its own scene file and guides (:data:`SCENE_ENVS`):
+``pvf_gym/CupboardThree-v0`` (the iiwa before a three-shelf cupboard),
+``pvf_gym/CupboardArm6-v0`` (a 6-DoF arm with the UR5e's kinematics) and
+``pvf_gym/Fork-v0`` (three guides that share their first third, goals close together:
+a scene where recognising the intended guide is hard).
 """
 
 from __future__ import annotations
+
+from pathlib import Path
 
 from gymnasium.envs.registration import register, registry
 
@@ -20,12 +27,38 @@ __version__ = "0.1.0"
 ENV_ID = "pvf_gym/Cupboard-v0"
 MAX_EPISODE_STEPS = 500
 
-if ENV_ID not in registry:
-    register(
-        id=ENV_ID,
-        entry_point="pvf_gym.envs.cupboard:CupboardEnv",
-        vector_entry_point="pvf_gym.envs.vector:CupboardVectorEnv",
-        max_episode_steps=MAX_EPISODE_STEPS,
-    )
+SCENE_ENVS: dict[str, tuple[str, str]] = {
+    "pvf_gym/CupboardThree-v0": ("cupboard_three_shelves.xml", "three_shelves_guides.npz"),
+    "pvf_gym/CupboardArm6-v0": ("arm6_cupboard.xml", "arm6_cupboard_guides.npz"),
+    "pvf_gym/Fork-v0": ("fork_cupboard.xml", "fork_guides.npz"),
+}
+"""Env id → (scene file, guide library) in ``assets/``, the ``xml_file`` and ``guides``
+kwargs of the registered spec (a user's kwargs override them)."""
 
-__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "__version__"]
+
+def _register_scenes() -> None:
+    """Register ``ENV_ID`` and every :data:`SCENE_ENVS` id not registered yet.
+
+    The asset paths are joined, not checked, so a broken install fails at ``gym.make`` with
+    the loader's message naming the file rather than at ``import pvf_gym``.
+    """
+    from importlib import resources
+
+    root = Path(str(resources.files("pvf_gym.assets")))
+    scenes: dict[str, dict[str, str]] = {ENV_ID: {}}
+    for env_id, (xml, guides) in SCENE_ENVS.items():
+        scenes[env_id] = {"xml_file": str(root / xml), "guides": str(root / guides)}
+    for env_id, kwargs in scenes.items():
+        if env_id not in registry:
+            register(
+                id=env_id,
+                entry_point="pvf_gym.envs.cupboard:CupboardEnv",
+                vector_entry_point="pvf_gym.envs.vector:CupboardVectorEnv",
+                max_episode_steps=MAX_EPISODE_STEPS,
+                kwargs=kwargs,
+            )
+
+
+_register_scenes()
+
+__all__ = ["ENV_ID", "MAX_EPISODE_STEPS", "SCENE_ENVS", "__version__"]
