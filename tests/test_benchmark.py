@@ -97,10 +97,10 @@ def test_resume_after_kill_9_completes_without_duplicates(tmp_path: Path) -> Non
 
 def test_torn_last_line_is_cut_on_resume(tmp_path: Path) -> None:
     path = tmp_path / "episodes.csv"
-    good = "user0,upper,none,0,1,2.0,1.0,2.0,0,0,10.0,1,\n"
+    good = "user0,upper,none,0,1,2.0,1.0,2.0,0,0,10.0,1,,,0.0,0.0,0.0,,\n"
     path.write_text(",".join(COLUMNS) + "\n" + good + "user0,upper,multi,0,1,1.9")
     f = EpisodeFile(path)
-    assert f.done() == {("user0", "upper", "none", 0)}
+    assert f.done() == {("user0", "upper", "none", 0, "")}
     f.close()
     assert path.read_text().endswith(good)
 
@@ -119,7 +119,8 @@ def _log(positions_err: list[float], forces: list[list[float]], p_right: list[fl
         task="upper", dt=0.02, positions=np.zeros((n, 3)), tracking_errors=np.array(positions_err),
         operator_forces=np.array(forces), assistance_forces=np.zeros((n, 3)), probabilities=probs,
         guide_names=["upper", "lower"], lyapunov=np.zeros(n), n_collisions=2, success=True,
-        physics_error=False, returns=0.0,
+        physics_error=False, returns=0.0, weights=probs, object_distances=np.ones(n),
+        place_tolerance=0.03,
     )  # fmt: skip
 
 

@@ -34,7 +34,7 @@ from typing import Any
 import gymnasium as gym
 
 from pvf_gym import ENV_ID
-from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec
+from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec, make_kwargs
 from pvf_gym.benchmark.episode import run_episode
 from pvf_gym.benchmark.measures import episode_measures
 from pvf_gym.benchmark.results import EpisodeKey
@@ -75,8 +75,8 @@ def pin_threads() -> None:
 class EpisodeWorker:
     """The state one worker keeps for its whole life: envs and operators, built once each.
 
-    ``env_kwargs`` holds one dict per job; an env is keyed by (job, mode), an operator by
-    its name (operators reset with each episode's seed, so one per name serves every job).
+    ``env_kwargs`` holds one dict per job and ``env_ids`` its env id (default all
+    ``pvf_gym/Cupboard-v0``); an env is keyed by (job, mode, method), an operator by its name (operators reset with each episode's seed, so one per name serves every job).
     ``search_path`` is the driver's current folder, put on ``sys.path`` so that a
     ``my_ops:make`` beside the user imports in a worker whose own folder is elsewhere
     (Ray starts its workers in a session folder).
@@ -87,13 +87,15 @@ class EpisodeWorker:
         operators: Sequence[OperatorSpec],
         env_kwargs: Sequence[dict[str, Any]],
         search_path: str | None = None,
+        env_ids: Sequence[str] | None = None,
     ) -> None:
         pin_threads()
         if search_path and search_path not in sys.path and os.path.isdir(search_path):
             sys.path.insert(0, search_path)
         self.specs = {s.name: s for s in operators}
         self.env_kwargs = [dict(k) for k in env_kwargs]
-        self.envs: dict[tuple[int, str], Any] = {}
+        self.env_ids = list(env_ids) if env_ids is not None else [ENV_ID] * len(self.env_kwargs)
+        self.envs: dict[tuple[int, str, str], Any] = {}
         self.ops: dict[str, Any] = {}
         self.ready_at = 0.0
 
@@ -107,16 +109,16 @@ class EpisodeWorker:
         """
         if not self.ready_at:
             job, spec = item
-            self._env(job, spec.mode)
+            self._env(job, spec.mode, spec.method)
             self._operator(spec.user)
             self.ready_at = time.time()
         return os.getpid(), self.ready_at
 
-    def _env(self, job: int, mode: str) -> Any:
-        env = self.envs.get((job, mode))
+    def _env(self, job: int, mode: str, method: str) -> Any:
+        env = self.envs.get((job, mode, method))
         if env is None:
-            env = gym.make(ENV_ID, assistance=mode, **self.env_kwargs[job])
-            self.envs[(job, mode)] = env
+            env = gym.make(self.env_ids[job], **make_kwargs(self.env_kwargs[job], mode, method))
+            self.envs[(job, mode, method)] = env
         return env
 
     def _operator(self, name: str) -> Any:
@@ -129,11 +131,10 @@ class EpisodeWorker:
     def run(self, item: WorkItem) -> WorkResult:
         """Run one episode and return its row."""
         job, spec = item
-        log = run_episode(
-            self._env(job, spec.mode), self._operator(spec.user), seed=spec.seed, task=spec.task
-        )
+        env = self._env(job, spec.mode, spec.method)
+        log = run_episode(env, self._operator(spec.user), seed=spec.seed, task=spec.task)
         row = {"user": spec.user, "task": spec.task, "mode": spec.mode, "episode": spec.episode,
-               "seed": spec.seed, **episode_measures(log, spec.mode)}  # fmt: skip
+               "seed": spec.seed, **episode_measures(log, spec.mode), "method": spec.method}  # fmt: skip
         return job, spec.key, row
 
     def run_many(self, items: Sequence[WorkItem]) -> list[WorkResult]:
@@ -159,9 +160,12 @@ _LOCAL: dict[str, EpisodeWorker] = {}
 
 
 def _local_init(
-    operators: Sequence[OperatorSpec], env_kwargs: Sequence[dict[str, Any]], search_path: str
+    operators: Sequence[OperatorSpec],
+    env_kwargs: Sequence[dict[str, Any]],
+    search_path: str,
+    env_ids: Sequence[str] | None = None,
 ) -> None:
-    _LOCAL["worker"] = EpisodeWorker(operators, env_kwargs, search_path)
+    _LOCAL["worker"] = EpisodeWorker(operators, env_kwargs, search_path, env_ids)
 
 
 def _local_warm_up(item: WorkItem) -> tuple[int, float]:
@@ -178,13 +182,14 @@ def run_local(
     env_kwargs: Sequence[dict[str, Any]],
     workers: int,
     on_result: OnResult,
+    env_ids: Sequence[str] | None = None,
 ) -> RunStats:
     """Run ``todo`` on ``workers`` local processes (in this process when ``workers`` is 1)."""
     stats = RunStats("local", workers)
     if not todo:
         return stats
     if workers == 1:
-        worker = EpisodeWorker(operators, env_kwargs, os.getcwd())
+        worker = EpisodeWorker(operators, env_kwargs, os.getcwd(), env_ids)
         asked = time.time()
         stats.startup_s.append(worker.warm_up(todo[0])[1] - asked)
         for item in todo:
@@ -194,7 +199,7 @@ def run_local(
     context = multiprocessing.get_context("spawn")
     asked = time.time()
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_local_init,
-                               initargs=(list(operators), list(env_kwargs), os.getcwd()))  # fmt: skip
+                               initargs=(list(operators), list(env_kwargs), os.getcwd(), env_ids))  # fmt: skip
     try:
         # One warm-up per worker, most likely: the pool starts a process per submit until it
         # is full, and a process that takes two reports once (keyed by pid).
@@ -298,6 +303,7 @@ def run_ray(
     workers: int,
     on_result: OnResult,
     connection: RayConnection,
+    env_ids: Sequence[str] | None = None,
 ) -> RunStats:
     """Run ``todo`` on ``workers`` Ray actors, two chunks in flight per actor.
 
@@ -313,7 +319,8 @@ def run_ray(
     actor_cls = ray.remote(num_cpus=1)(EpisodeWorker)
     asked = time.time()
     actors = [
-        actor_cls.remote(list(operators), list(env_kwargs), os.getcwd()) for _ in range(workers)
+        actor_cls.remote(list(operators), list(env_kwargs), os.getcwd(), env_ids)
+        for _ in range(workers)
     ]
     try:
         ready = ray.get([a.warm_up.remote(todo[0]) for a in actors])

@@ -1,9 +1,12 @@
-"""The experimental design: users × tasks × modes × episodes, seeds and run order.
+"""The experimental design: users × tasks × modes (× methods) × episodes, seeds and run order.
 
 As in the paper's pilot study, every user does every episode of every task in every
 mode. The three modes of one (user, task, episode) share one seed, so they are the same
 person with the same noise, and differ only by the assistance: the comparisons in
-:mod:`pvf_gym.benchmark.stats` are paired on that. Each user's episodes run in an order
+:mod:`pvf_gym.benchmark.stats` are paired on that. The assistance method
+(``assistance_method`` of the env) is one more factor, crossed with "multi" only, the
+mode it applies to: "none" and "single" run once per (user, task, episode) and record no
+method, and every method's "multi" episode shares their seed. Each user's episodes run in an order
 shuffled from the base seed (the paper randomised its users' order; scripted users have
 no learning effects, so here it only guards against order-dependent bugs).
 """
@@ -15,8 +18,9 @@ import inspect
 import json
 import os
 import sys
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -28,9 +32,14 @@ from pvf_gym.control import ASSISTANCE_MODES
 # slow every worker down.
 RUNNER_ENV_KWARGS = {
     "assistance": "one env per mode of --modes",
+    "assistance_method": "one env per method of --methods",
     "task": "per episode from --tasks, through reset",
     "render_mode": "None: the benchmark does not render",
 }
+
+
+DEFAULT_METHOD = "paper"
+"""The env's default ``assistance_method``: the paper's eq. (21)-(22)."""
 
 
 @dataclass(frozen=True)
@@ -102,11 +111,13 @@ class EpisodeSpec:
     episode: int
     seed: int
     order: int
+    method: str = ""
+    """The assistance method of a "multi" episode; empty in the other modes."""
 
     @property
-    def key(self) -> tuple[str, str, str, int]:
-        """(user, task, mode, episode): unique within a run."""
-        return (self.user, self.task, self.mode, self.episode)
+    def key(self) -> tuple[str, str, str, int, str]:
+        """(user, task, mode, episode, method): unique within a run."""
+        return (self.user, self.task, self.mode, self.episode, self.method)
 
 
 def episode_seed(base_seed: int, user_index: int, task_index: int, episode: int) -> int:
@@ -138,16 +149,21 @@ def make_design(
     episodes: int = 10,
     seed: int = 0,
     all_tasks: tuple[str, ...] | None = None,
+    methods: tuple[str, ...] = (DEFAULT_METHOD,),
 ) -> list[EpisodeSpec]:
     """All episodes, each user's in a shuffled order (users interleaved for the workers).
 
     ``all_tasks`` are the env's tasks (default: ``tasks``); ``tasks`` must be among them.
     The tasks come from the env's guides (see :mod:`pvf_gym.envs.tasks`), so the caller
-    passes them rather than this module listing any.
+    passes them rather than this module listing any. ``methods`` cross "multi" (module
+    docstring); with the one default method the design is the one from before methods,
+    episode for episode and in the same order.
     """
     universe = tasks if all_tasks is None else all_tasks
     check_choices(tasks, universe, "tasks")
     check_choices(modes, ASSISTANCE_MODES, "modes")
+    if not methods or len(set(methods)) != len(methods):
+        raise ValueError(f"methods {list(methods)} must be given, each once")
     if episodes < 1:
         raise ValueError(f"episodes={episodes} must be >= 1")
     if not users:
@@ -158,16 +174,90 @@ def make_design(
     per_user = []
     for ui, user in enumerate(users):
         rows = [
-            (task, mode, e, episode_seed(seed, ui, universe.index(task), e))
+            (task, mode, e, episode_seed(seed, ui, universe.index(task), e), method)
             for task in tasks
             for e in range(episodes)
             for mode in modes
+            for method in (methods if mode == "multi" else ("",))
         ]
         order = np.random.default_rng([seed, ui]).permutation(len(rows))
         per_user.append(
-            [EpisodeSpec(user.name, ui, *rows[j], order=k) for k, j in enumerate(order)]
+            [
+                EpisodeSpec(user.name, ui, *rows[j][:4], order=k, method=rows[j][4])
+                for k, j in enumerate(order)
+            ]
         )
     return [spec for group in zip(*per_user, strict=True) for spec in group]
+
+
+def available_methods() -> tuple[str, ...]:
+    """The registered assistance methods (``pvf_gym.assist.available()``), names only.
+
+    A ``MODULE:FACTORY`` method is valid as well; the env checks it when it is built.
+    """
+    try:
+        from pvf_gym import assist
+    except ImportError:  # an env from before the methods: only the paper's weighting
+        return (DEFAULT_METHOD,)
+    return tuple(assist.available())
+
+
+def check_methods(methods: tuple[str, ...]) -> tuple[str, ...]:
+    """``methods`` if each is a registered name or ``MODULE:FACTORY``; else a ValueError."""
+    valid = available_methods()
+    if not methods:
+        raise ValueError(f"no --methods given; valid: {', '.join(valid)} or MODULE:FACTORY")
+    bad = [m for m in methods if m not in valid and ":" not in m]
+    if bad:
+        raise ValueError(f"unknown --methods {bad}; valid: {', '.join(valid)} or MODULE:FACTORY")
+    if len(set(methods)) != len(methods):
+        raise ValueError(f"repeated --methods in {list(methods)}")
+    return methods
+
+
+def check_env_id(env_id: str) -> str:
+    """``env_id`` if Gymnasium knows it (``import pvf_gym`` registers ours); else a ValueError."""
+    from gymnasium.envs.registration import registry
+
+    if env_id not in registry:
+        ours = sorted(k for k in registry if k.startswith("pvf_gym/"))
+        raise ValueError(f"unknown --env-id {env_id!r}; registered: {', '.join(ours)}")
+    return env_id
+
+
+def make_kwargs(env_kwargs: Mapping[str, Any], mode: str, method: str) -> dict[str, Any]:
+    """The kwargs of ``gym.make`` for one (mode, method) env of a job.
+
+    The method and its ``assistance_params`` apply to "multi" only, so the other modes
+    are built without them (the same env whatever methods the run compares); the default
+    method is not passed, so an env's default is what "paper" means.
+    """
+    kwargs = {"assistance": mode, **env_kwargs}
+    if mode != "multi":
+        kwargs.pop("assistance_params", None)
+    elif method and method != DEFAULT_METHOD:
+        kwargs["assistance_method"] = method
+    return kwargs
+
+
+def nest_dotted(flat: Mapping[str, Any]) -> dict[str, Any]:
+    """``{"assistance_params.escape_factor": 100}`` → ``{"assistance_params": {"escape_factor": 100}}``.
+
+    A dotted key sets one entry of a dict-valued env kwarg (``pvf sweep --param``,
+    ``--env-kwarg``); several dotted keys with one head fill one dict.
+    """
+    out: dict[str, Any] = {k: v for k, v in flat.items() if "." not in k}
+    for key, value in flat.items():
+        head, dot, rest = key.partition(".")
+        if not dot:
+            continue
+        if not head or not rest:
+            raise ValueError(f"{key!r} must be KWARG.KEY (e.g. assistance_params.escape_factor)")
+        inner = out.get(head, {})
+        if not isinstance(inner, dict):
+            raise ValueError(f"{key!r}: {head!r} is given both as a value and as a dict")
+        out[head] = {**inner, rest: value}
+    return out
 
 
 def env_keywords() -> tuple[str, ...]:
@@ -187,10 +277,12 @@ def check_env_kwargs(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
     """Return ``env_kwargs`` as a dict if every key is one a user may set, else a ValueError.
 
     Only the keys are checked here; whether the env accepts the values is for the env to
-    say (see :func:`pvf_gym.benchmark.runner.check_env`).
+    say (see :func:`pvf_gym.benchmark.runner.check_env`). Dotted keys (``KWARG.KEY``) are
+    entries of a dict-valued kwarg and come back nested (:func:`nest_dotted`).
     """
     valid = env_keywords()
-    for key in env_kwargs:
+    for dotted in env_kwargs:
+        key = dotted.partition(".")[0]
         if key in RUNNER_ENV_KWARGS:
             raise ValueError(
                 f"env kwarg {key!r} is set by the benchmark itself ({RUNNER_ENV_KWARGS[key]})"
@@ -201,7 +293,7 @@ def check_env_kwargs(env_kwargs: Mapping[str, Any]) -> dict[str, Any]:
                 f"unknown env kwarg {key!r}; valid: {', '.join(settable)} "
                 "(the keywords of pvf_gym.envs.cupboard.CupboardEnv)"
             )
-    return dict(env_kwargs)
+    return nest_dotted(env_kwargs)
 
 
 def check_same_env_kwargs(
@@ -232,3 +324,26 @@ def format_env_kwargs(env_kwargs: Mapping[str, Any]) -> str:
     if not env_kwargs:
         return "{} (none)"
     return "{" + ", ".join(f"{k}={v!r}" for k, v in sorted(env_kwargs.items())) + "}"
+
+
+def scene_folders(out: Path, env_ids: Sequence[str]) -> dict[str, Path]:
+    """Each scene's run folder: ``out`` itself for one scene, else ``out/<env id>/``.
+
+    The env id's ``/`` becomes ``_`` (``pvf_gym_Fork-v0``), so every scene's folder is one
+    level below ``out``, beside the leaderboard.
+    """
+    if len(env_ids) == 1:
+        return {env_ids[0]: out}
+    return {e: out / e.replace("/", "_") for e in env_ids}
+
+
+def check_same_scene(previous: Mapping[str, Any], env_id: str, where: str) -> None:
+    """Refuse to resume a run of another env id (its episode keys would look the same)."""
+    from pvf_gym import ENV_ID
+
+    before = previous.get("env_id", ENV_ID)
+    if before != env_id:
+        raise ValueError(
+            f"{where} was run on {before}, not {env_id}; rerun with the same --env-id or use "
+            "another --out folder"
+        )

@@ -1,7 +1,9 @@
 """Run one episode of an operator in an env and keep what the measures need.
 
 This drives the env only through the public Gymnasium API (``reset``/``step`` and the
-documented ``info`` keys), as any user would, so it works on wrapped envs too.
+documented ``info`` keys), as any user would, so it works on wrapped envs too. Besides
+``info`` it reads the env's task names, ``dt``, ``success_tolerance`` and the placement
+point of each task (the object's target), and the operator's ``intent`` where it has one.
 """
 
 from __future__ import annotations
@@ -39,6 +41,17 @@ class EpisodeLog:
     success: bool
     physics_error: bool
     returns: float
+    weights: FloatArray
+    """Applied weights ``info["guide_weights"]`` (T+1, N)."""
+    object_distances: FloatArray
+    """Distance of the object from the intended task's placement point after each step (T+1,)."""
+    place_tolerance: float
+    """The env's ``success_tolerance``: nearer than this, the object is at its place (m)."""
+    intents: list[str] | None = None
+    """The task the operator intends at each row (T+1), None: the episode's task throughout.
+    Row 0 is the intent after ``operator.reset``, row t the one that chose step t's action."""
+    method: str = "paper"
+    """The env's ``assistance_method`` (what "multi" ran)."""
     extra: dict[str, Any] = field(default_factory=dict)
 
     @property
@@ -50,6 +63,49 @@ class EpisodeLog:
     def duration(self) -> float:
         """Episode time in seconds."""
         return self.n_steps * self.dt
+
+    def intended_indices(self) -> NDArray[np.int64]:
+        """The intended guide's index at each row (T+1,); the task where no intent is logged."""
+        intents = self.intents if self.intents is not None else [self.task] * len(self.positions)
+        return np.array([guide_index(i, self.guide_names) for i in intents], dtype=np.int64)
+
+
+def guide_index(intent: str, names: list[str]) -> int:
+    """The index of the guide named ``intent``; a ValueError naming the valid ones if none."""
+    if intent not in names:
+        raise ValueError(f"operator intent {intent!r} is not a task of the env; valid: {names}")
+    return names.index(intent)
+
+
+def operator_intent(operator: Operator, task: str) -> str:
+    """``operator.intent`` (a task name) where the operator has one and it is set, else ``task``.
+
+    A person who changes their mind says so through ``intent``; the measures then judge
+    the guides against what the person wants at that moment, not against the episode's task.
+    """
+    intent = getattr(operator, "intent", None)
+    return task if intent is None else str(intent)
+
+
+def applied_weights(info: dict[str, Any], assistance: str, names: list[str]) -> FloatArray:
+    """``info["guide_weights"]``; for an env from before that key, what it applied then.
+
+    Before the assistance methods, "multi" applied the probabilities, "single" weight 1 on
+    the task's guide and "none" nothing.
+    """
+    if "guide_weights" in info:
+        return np.asarray(info["guide_weights"], dtype=np.float64)
+    if assistance == "multi":
+        return np.asarray(info["guide_probabilities"], dtype=np.float64)
+    weights = np.zeros(len(names))
+    if assistance == "single":
+        weights[guide_index(str(info["task"]), names)] = 1.0
+    return weights
+
+
+def place_of(env: Any, task: str) -> FloatArray:
+    """The placement point of ``task`` in the (unwrapped) env: where its object belongs, m."""
+    return np.asarray(env._tasks[task].place, dtype=np.float64)
 
 
 def run_episode(
@@ -65,14 +121,18 @@ def run_episode(
     unwrapped = env.unwrapped
     names = list(getattr(unwrapped, "guide_names", []))
     dt = float(unwrapped.dt)
+    episode_task = str(info["task"])
     rows: list[dict[str, Any]] = [info]
+    intents = [operator_intent(operator, episode_task)]
     total = 0.0
     terminated = truncated = False
     while not (terminated or truncated):
         action = operator(obs, info)
+        intents.append(operator_intent(operator, episode_task))
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
         rows.append(info)
+    places = {t: place_of(unwrapped, t) for t in dict.fromkeys(intents)}
     return EpisodeLog(
         task=str(rows[0]["task"]),
         dt=dt,
@@ -87,4 +147,11 @@ def run_episode(
         success=bool(rows[-1]["success"]),
         physics_error=bool(rows[-1]["physics_error"]),
         returns=total,
+        weights=np.array([applied_weights(r, unwrapped.assistance, names) for r in rows]),
+        object_distances=np.array(
+            [np.linalg.norm(r["object_position"] - places[i]) for r, i in zip(rows, intents, strict=True)]
+        ),
+        place_tolerance=float(unwrapped.success_tolerance),
+        intents=intents,
+        method=str(getattr(unwrapped, "assistance_method", "paper")),
     )

@@ -13,7 +13,22 @@ from the env's documented ``info`` terms at the operator rate:
   the step's duration (as the env applies it);
 * ``success``;
 * ``recognition_s`` (multi only): the time from the first motion to the recognition of
-  the intended guide; None if the operator never moves or the guide is never recognised.
+  the intended guide; None if the operator never moves or the guide is never recognised;
+* ``method``: the env's assistance method in "multi" (``paper`` by default), empty in the
+  other modes, where no method applies;
+* ``trapped_s``: the time the person pushes and nothing moves: wrist speed below
+  :data:`TRAPPED_SPEED` while the operator's force exceeds :data:`TRAPPED_FORCE` and the
+  object is not at its placement point;
+* ``wrong_guide_s``: the time a guide other than the intended one holds the largest
+  applied weight (``info["guide_weights"]``), above :data:`WRONG_GUIDE_WEIGHT`;
+* ``disagreement_Ns``: ∫ max(0, −F_op · F_as/‖F_as‖) dt, the force the person spends
+  against the assistance;
+* ``recognised`` (multi only): the intended guide holds the largest applied weight at
+  the end; ``final_guide``: the guide that holds it then (empty if no weight is positive).
+
+The intended guide is the operator's intent at each moment (``operator.intent`` where an
+operator has one, e.g. a person who changes their mind, else the episode's task; see
+:func:`~pvf_gym.benchmark.episode.run_episode`), for ``recognition_s`` too.
 
 Recognition time, precisely. Row t of the log is the state after step t (row 0 the
 reset), and row t's force is the one held during step t. The *motion onset* is the first
@@ -22,7 +37,8 @@ step t >= 1 in which the operator moves the wrist: its speed over the step,
 zero. That motion begins at (t_onset − 1)·dt, the start of the step. The guide counts as
 recognised at the first row t_r >= t_onset from which its probability stays above 0.9
 to the end, and ``recognition_s = (t_r − t_onset + 1)·dt``: the time from the start of
-the first motion to the first probability that has seen it and holds. It is measured
+the first motion to the first probability that has seen it and holds (row t's probability is that of the guide
+intended during step t). It is measured
 from the motion rather than from reset so that an operator who waits before moving is
 not charged for waiting, and it is at least one step (20 ms) because no probability can
 have reacted to a motion before the step that made it: when the intended guide is
@@ -43,15 +59,24 @@ RECOGNITION_THRESHOLD = 0.9
 ONSET_SPEED = 0.02
 """Wrist speed in m/s above which the operator counts as moving (motion onset)."""
 
+TRAPPED_SPEED = 0.02
+"""Wrist speed in m/s below which a pushing person counts as trapped."""
+TRAPPED_FORCE = 10.0
+"""Operator force in N above which the person counts as pushing (for ``trapped_s``)."""
+WRONG_GUIDE_WEIGHT = 0.5
+"""Applied weight above which a guide that is not the intended one counts as holding."""
+
 COLUMNS = (
     "user", "task", "mode", "episode", "seed", "time_s", "tracking_error_cm", "max_error_cm",
     "collided", "n_collisions", "effort_Ns", "success", "recognition_s",
+    "method", "trapped_s", "wrong_guide_s", "disagreement_Ns", "recognised", "final_guide",
 )  # fmt: skip
-"""The columns of ``episodes.csv``, in order (fixed: outside checks read them)."""
+"""The columns of ``episodes.csv``, in order (fixed: outside checks read them). The
+columns after ``recognition_s`` were appended later; those before are unchanged."""
 
 MEASURES = (
     "time_s", "tracking_error_cm", "max_error_cm", "collided", "n_collisions", "effort_Ns",
-    "success", "recognition_s",
+    "success", "recognition_s", "trapped_s", "wrong_guide_s", "disagreement_Ns", "recognised",
 )  # fmt: skip
 """The numeric measures, in table order."""
 
@@ -101,16 +126,87 @@ def recognition_time(
     return (max(first_hold, onset) - onset + 1) * dt
 
 
+def step_speeds(positions: NDArray[np.float64], dt: float) -> NDArray[np.float64]:
+    """Wrist speed over each step, ‖x_t − x_{t−1}‖ / dt; entry t−1 is step t."""
+    return np.linalg.norm(np.diff(positions, axis=0), axis=1) / dt
+
+
+def trapped_time(
+    positions: NDArray[np.float64],
+    operator_forces: NDArray[np.float64],
+    object_distances: NDArray[np.float64],
+    tolerance: float,
+    dt: float,
+) -> float:
+    """Seconds of steps where the person pushes (> TRAPPED_FORCE) and nothing moves.
+
+    Step t counts when its wrist speed is below :data:`TRAPPED_SPEED`, the force held
+    during it exceeds :data:`TRAPPED_FORCE`, and after it the object is ``tolerance`` or
+    more from its placement point (``object_distances[t]``), i.e. not at its place.
+    """
+    if len(positions) < 2:
+        return 0.0
+    slow = step_speeds(positions, dt) < TRAPPED_SPEED
+    pushing = np.linalg.norm(operator_forces[1:], axis=1) > TRAPPED_FORCE
+    away = object_distances[1:] >= tolerance
+    return float(np.count_nonzero(slow & pushing & away)) * dt
+
+
+def holder(weights: NDArray[np.float64]) -> int | None:
+    """The guide that alone holds the largest positive applied weight, else None (a tie, all 0)."""
+    top = float(np.max(weights)) if weights.size else 0.0
+    if top <= 0.0 or np.count_nonzero(weights == top) > 1:
+        return None
+    return int(np.argmax(weights))
+
+
+def wrong_guide_time(weights: NDArray[np.float64], intended: NDArray[np.int64], dt: float) -> float:
+    """Seconds of steps after which a guide other than the intended one holds the weight.
+
+    Row t of ``weights`` (T+1, N) holds the applied weights after step t, ``intended[t]``
+    the intended guide's index then. Step t counts when the largest weight of the other
+    guides exceeds both :data:`WRONG_GUIDE_WEIGHT` and the intended guide's weight.
+    """
+    if len(weights) < 2:
+        return 0.0
+    w = weights[1:]
+    rows = np.arange(len(w))
+    own = w[rows, intended[1:]]
+    others = w.copy()
+    others[rows, intended[1:]] = -np.inf
+    best_other = others.max(axis=1) if w.shape[1] > 1 else np.full(len(w), -np.inf)
+    wrong = (best_other > WRONG_GUIDE_WEIGHT) & (best_other > own)
+    return float(np.count_nonzero(wrong)) * dt
+
+
+def disagreement(
+    operator_forces: NDArray[np.float64], assistance_forces: NDArray[np.float64], dt: float
+) -> float:
+    """∫ max(0, −F_op · F_as/‖F_as‖) dt in N·s: the person's force against the assistance.
+
+    Row t (t >= 1) pairs the force held during step t with the assistance reported after
+    it; a step without assistance (‖F_as‖ = 0) adds nothing.
+    """
+    f_op, f_as = operator_forces[1:], assistance_forces[1:]
+    norm = np.linalg.norm(f_as, axis=1)
+    along = np.einsum("ij,ij->i", f_op, f_as)
+    against = np.where(norm > 0.0, -along / np.where(norm > 0.0, norm, 1.0), 0.0)
+    return float(np.maximum(against, 0.0).sum() * dt)
+
+
 def episode_measures(log: EpisodeLog, mode: str) -> dict[str, Any]:
-    """The measures of one episode, keyed as in :data:`COLUMNS`."""
+    """The measures of one episode, keyed as in :data:`COLUMNS` (all but the design's keys)."""
     mean_err, max_err = tracking_errors_cm(log)
-    recognition = None
-    if mode == "multi" and log.task in log.guide_names:
+    intended = log.intended_indices()
+    final = holder(log.weights[-1])
+    recognition = recognised = None
+    if mode == "multi":
         recognition = recognition_time(
-            log.probabilities[:, log.guide_names.index(log.task)],
+            log.probabilities[np.arange(len(intended)), intended],
             log.dt,
             motion_onset(log.positions, log.operator_forces, log.dt),
         )
+        recognised = final is not None and final == int(intended[-1])
     return {
         "time_s": log.duration,
         "tracking_error_cm": mean_err,
@@ -120,4 +216,12 @@ def episode_measures(log: EpisodeLog, mode: str) -> dict[str, Any]:
         "effort_Ns": effort(log.operator_forces, log.dt),
         "success": log.success,
         "recognition_s": recognition,
+        "method": log.method if mode == "multi" else "",
+        "trapped_s": trapped_time(
+            log.positions, log.operator_forces, log.object_distances, log.place_tolerance, log.dt
+        ),
+        "wrong_guide_s": wrong_guide_time(log.weights, intended, log.dt),
+        "disagreement_Ns": disagreement(log.operator_forces, log.assistance_forces, log.dt),
+        "recognised": recognised,
+        "final_guide": "" if final is None else log.guide_names[final],
     }

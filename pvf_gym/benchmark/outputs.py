@@ -6,6 +6,12 @@ different kinds (the scripted population, a trained policy) are compared with ea
 rather than averaged: summary.json and stats.json then hold one pooled-format entry per
 group under ``"operators"``, table.md one section per group, figure.png one row of panels
 per group.
+
+With several assistance methods (``pvf benchmark --methods``), each method gets the full
+report of the modes ("none" and "single" are shared, "multi" is that method's): summary.json
+and stats.json hold one entry per method under ``"methods"``, table.md one section per
+method, figure.png one row of panels per method (and operator group); stats.json adds the
+methods' pairwise comparisons in "multi" (``"methods_pairwise"``), and table.md their table.
 """
 
 from __future__ import annotations
@@ -15,10 +21,18 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pvf_gym.benchmark.leaderboard import method_comparison_markdown
 from pvf_gym.benchmark.report import plot_figure, table_markdown
 from pvf_gym.benchmark.results import read_episodes
 from pvf_gym.benchmark.runner import write_json
-from pvf_gym.benchmark.stats import STATS_FORMAT_VERSION, compare, summarise
+from pvf_gym.benchmark.stats import (
+    STATS_FORMAT_VERSION,
+    compare,
+    compare_methods,
+    methods_in,
+    rows_of_method,
+    summarise,
+)
 from pvf_gym.files import atomic_write
 
 
@@ -36,32 +50,60 @@ def split_by_group(
     return {g: sel for g, sel in split.items() if sel}
 
 
+def report_set(
+    rows: list[dict[str, Any]],
+    seed: int,
+    tasks: list[str] | None,
+    title: str,
+    groups: Mapping[str, str] | None,
+) -> tuple[dict[str, Any], dict[str, Any], str, dict[str, dict[str, Any]]]:
+    """(summary, stats, table markdown, figure facets) of one method's rows, pooled or by group."""
+    if groups is None:
+        summary = summarise(rows, tasks)
+        stats = compare(rows, seed=seed, tasks=tasks)
+        return summary, stats, table_markdown(summary, stats, title), {"": summary}
+    split = split_by_group(rows, groups)
+    summaries = {g: summarise(sel, tasks) for g, sel in split.items()}
+    stat_sets = {g: compare(sel, seed=seed, tasks=tasks) for g, sel in split.items()}
+    head = {"format_version": STATS_FORMAT_VERSION, "by": "operator",
+            "operator_groups": dict(groups)}  # fmt: skip
+    table = "\n".join(
+        table_markdown(summaries[g], stat_sets[g], f"{title}: operator group {g}") for g in split
+    )
+    facets = {f"operator group: {g}": summary for g, summary in summaries.items()}
+    return {**head, "operators": summaries}, {**head, "operators": stat_sets}, table, facets
+
+
 def write_outputs(out: Path, seed: int, title: str, groups: Mapping[str, str] | None = None) -> str:
     """Read ``out/episodes.csv`` and write the four reports; returns the table's markdown.
 
     ``groups`` maps operator names to groups for per-operator reports; None pools them.
+    The methods are those of the rows, in design.json's order.
     """
     rows = read_episodes(out / "episodes.csv")
     design = out / "design.json"
-    tasks = json.loads(design.read_text()).get("tasks") if design.is_file() else None
-    if groups is None:
-        summary = summarise(rows, tasks)
-        stats = compare(rows, seed=seed, tasks=tasks)
-        table = table_markdown(summary, stats, title)
-        plot_figure({"": summary}, out / "figure.png", title)
+    recorded = json.loads(design.read_text()) if design.is_file() else {}
+    tasks = recorded.get("tasks")
+    methods = methods_in(rows, recorded.get("methods"))
+    if len(methods) <= 1:
+        named = f"{title} (multi: method {methods[0]})" if methods and methods != ["paper"] else title
+        summary, stats, table, facets = report_set(rows, seed, tasks, named, groups)
     else:
-        split = split_by_group(rows, groups)
-        summaries = {g: summarise(sel, tasks) for g, sel in split.items()}
-        stat_sets = {g: compare(sel, seed=seed, tasks=tasks) for g, sel in split.items()}
-        head = {"format_version": STATS_FORMAT_VERSION, "by": "operator",
-                "operator_groups": dict(groups)}  # fmt: skip
-        summary = {**head, "operators": summaries}
-        stats = {**head, "operators": stat_sets}
-        table = "\n".join(
-            table_markdown(summaries[g], stat_sets[g], f"{title}: operator group {g}")
-            for g in split
-        )
-        plot_figure(summaries, out / "figure.png", title)
+        parts = {m: report_set(rows_of_method(rows, m), seed, tasks, f"{title}: method {m}", groups)
+                 for m in methods}  # fmt: skip
+        head = {"format_version": STATS_FORMAT_VERSION, "by_method": methods}
+        pairwise = compare_methods(rows, seed=seed, tasks=tasks, methods=methods)
+        summary = {**head, "methods": {m: part[0] for m, part in parts.items()}}
+        stats = {**head, "methods": {m: part[1] for m, part in parts.items()},
+                 "methods_pairwise": pairwise}  # fmt: skip
+        table = "\n".join(part[2] for part in parts.values())
+        table += "\n" + method_comparison_markdown(pairwise)
+        facets = {
+            f"method {m}" + (f", {label}" if label else ""): facet
+            for m, part in parts.items()
+            for label, facet in part[3].items()
+        }
+    plot_figure(facets, out / "figure.png", title)
     write_json(out / "summary.json", summary)
     write_json(out / "stats.json", stats)
     with atomic_write(out / "table.md") as fh:

@@ -53,9 +53,17 @@ ROWS = (
     ("n_collisions", "collision events per trial", 1.0),
     ("effort_Ns", "operator effort [N·s]", 1.0),
     ("success", "success [%]", 100.0),
-    ("recognition_s", "guide recognition time [s]", 1.0),
+    ("recognition_s", "guide recognition time [s] (recognised fraction)", 1.0),
+    ("recognised", "intended guide holds the weight at the end [%]", 100.0),
+    ("trapped_s", "time trapped: pushing > 10 N, wrist < 2 cm/s [s]", 1.0),
+    ("wrong_guide_s", "time another guide holds the weight [s]", 1.0),
+    ("disagreement_Ns", "force against the assistance [N·s]", 1.0),
 )
 MEASURE_NAMES = {key: label for key, label, _ in ROWS}
+PANELS = (("time_s", "execution time [s]", 1.0), ("tracking_error_cm", "tracking error [cm]", 1.0),
+          ("collided", "trials with a collision [%]", 100.0), ("effort_Ns", "operator effort [N·s]", 1.0),
+          ("trapped_s", "time trapped [s]", 1.0), ("wrong_guide_s", "time on a wrong guide [s]", 1.0))  # fmt: skip
+"""The figure's panels: the paper's measures, then the two that show a trap."""
 
 
 def _cell(entry: dict[str, Any] | None, scale: float) -> str:
@@ -64,9 +72,23 @@ def _cell(entry: dict[str, Any] | None, scale: float) -> str:
     return f"{scale * entry['mean']:.2f} ± {scale * entry['std']:.2f}"
 
 
+def _recognition_cell(group: dict[str, Any]) -> str:
+    """The recognition time with the recognised fraction beside it, e.g. ``0.54 ± 0.10 (2/10)``.
+
+    The time is a mean over the recognised episodes only; without the fraction, a time
+    from 2 of 10 episodes reads like a method that recognises everyone.
+    """
+    fraction = group.get("recognised_fraction")
+    time = _cell(group.get("recognition_s"), 1.0)
+    if fraction is None:
+        return time
+    n = group["time_s"]["n"]
+    return f"{time} ({group['recognition_s']['n']}/{n} recognised)"
+
+
 def _delta(c: dict[str, Any]) -> str:
     """Δ mean [95% CI], in percentage points for the 0/1 measures."""
-    scale, unit = (100.0, " pp") if c["measure"] in ("collided", "success") else (1.0, "")
+    scale, unit = (100.0, " pp") if c["measure"] in ("collided", "success", "recognised") else (1.0, "")
     lo, hi = c["ci95_mean_diff"]
     return f"{scale * c['mean_diff']:+.3f}{unit} [{scale * lo:+.3f}, {scale * hi:+.3f}]"
 
@@ -84,10 +106,17 @@ def table_markdown(summary: dict[str, Any], stats: dict[str, Any], title: str) -
     header = "| measure | " + " | ".join(f"{t}: {m}" for t in tasks for m in modes) + " |"
     lines += [header, "|" + "---|" * (1 + len(tasks) * len(modes))]
     for key, label, scale in ROWS:
-        cells = [_cell(groups[t].get(m, {}).get(key), scale) for t in tasks for m in modes]
+        if key == "recognition_s":
+            cells = [_recognition_cell(groups[t][m]) if m in groups[t] else "–"
+                     for t in tasks for m in modes]  # fmt: skip
+        else:
+            cells = [_cell(groups[t].get(m, {}).get(key), scale) for t in tasks for m in modes]
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     n = {t: {m: groups[t][m]["time_s"]["n"] for m in modes if m in groups[t]} for t in tasks}
-    lines += ["", f"Episodes per cell: {n}.", ""]
+    lines += ["", f"Episodes per cell: {n}. The recognition time is the mean over the "
+              "recognised episodes only (those whose intended guide's probability stays above "
+              "0.9 to the end); the fraction beside it is how many of the cell's episodes "
+              "that is.", ""]  # fmt: skip
     lines += ["## Paired comparisons", "",
               f"Paired on {stats['pairing']}. Δ = b − a with a {stats['ci']}; "
               f"p-values adjusted by {stats['multiple_comparisons']}.", "",
@@ -144,16 +173,18 @@ def mixed_model_lines(mixed: dict[str, Any] | None) -> list[str]:
 
 
 def plot_figure(facets: dict[str, dict[str, Any]], path: Path, title: str) -> Path:
-    """Bars per mode for each task: time, tracking error, collisions, effort (± std).
+    """Bars per mode for each task: the :data:`PANELS` (± std).
 
-    ``facets`` maps a row label to a summary: one row of panels per operator group, or a
-    single row labelled "" for the pooled run.
+    ``facets`` maps a row label to a summary: one row of panels per operator group or
+    method (labelled, e.g., "operator group: population"), or a single row labelled ""
+    for the pooled run.
     """
-    fig, axes = plt.subplots(len(facets), 4, figsize=(15, 3.8 * len(facets)), squeeze=False)
+    fig, axes = plt.subplots(len(facets), len(PANELS), figsize=(22, 3.8 * len(facets)),
+                             squeeze=False)  # fmt: skip
     for row_axes, (label, summary) in zip(axes, facets.items(), strict=True):
         _plot_row(row_axes, summary["groups"])
         if label:
-            row_axes[0].set_title(f"operator group: {label}", loc="left", fontsize=10)
+            row_axes[0].set_title(label, loc="left", fontsize=10)
     axes[0][0].legend(fontsize=8, loc="upper right")
     fig.suptitle(title)
     fig.tight_layout()
@@ -163,11 +194,10 @@ def plot_figure(facets: dict[str, dict[str, Any]], path: Path, title: str) -> Pa
 
 
 def _plot_row(axes: Any, groups: dict[str, Any]) -> None:
-    """One row of the four panels for one summary's task × mode groups."""
+    """One row of the :data:`PANELS` for one summary's task × mode groups."""
     tasks = list(groups)
     modes = [m for m in ASSISTANCE_MODES if any(m in groups[t] for t in tasks)]
-    panels = [("time_s", "execution time [s]", 1.0), ("tracking_error_cm", "tracking error [cm]", 1.0),
-              ("collided", "trials with a collision [%]", 100.0), ("effort_Ns", "operator effort [N·s]", 1.0)]  # fmt: skip
+    panels = PANELS
     width = 0.8 / len(modes)
     x = np.arange(len(tasks))
     for ax, (key, label, scale) in zip(axes, panels, strict=True):
@@ -177,7 +207,7 @@ def _plot_row(axes: Any, groups: dict[str, Any]) -> None:
                 for t in tasks
             ]
             stds = [
-                scale * groups[t][mode][key]["std"]
+                scale * (groups[t][mode][key]["std"] or 0.0)
                 if mode in groups[t] and key != "collided"
                 else 0.0
                 for t in tasks

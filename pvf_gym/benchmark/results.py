@@ -20,7 +20,8 @@ from typing import Any
 from pvf_gym.benchmark.measures import COLUMNS
 from pvf_gym.files import atomic_write
 
-EpisodeKey = tuple[str, str, str, int]
+EpisodeKey = tuple[str, str, str, int, str]
+"""(user, task, mode, episode, method): one episode of a design (method empty outside "multi")."""
 
 
 def format_row(row: dict[str, Any]) -> str:
@@ -42,8 +43,8 @@ def format_row(row: dict[str, Any]) -> str:
 
 
 def row_key(row: dict[str, str]) -> EpisodeKey:
-    """The (user, task, mode, episode) of a row read back from the file."""
-    return (row["user"], row["task"], row["mode"], int(row["episode"]))
+    """The (user, task, mode, episode, method) of a row read back from the file."""
+    return (row["user"], row["task"], row["mode"], int(row["episode"]), row["method"])
 
 
 class EpisodeFile:
@@ -111,8 +112,16 @@ class EpisodeFile:
         self._fh = open(self.path, "a", encoding="utf-8")  # noqa: SIM115
 
 
+def _optional_float(text: str | None) -> float | None:
+    return float(text) if text else None
+
+
 def read_episodes(path: Path) -> list[dict[str, Any]]:
-    """Rows of ``episodes.csv`` with typed values (empty recognition → None)."""
+    """Rows of ``episodes.csv`` with typed values (an empty cell → None).
+
+    A file from before the appended columns (``method`` onwards) reads with those
+    measures None and the method ``paper`` in "multi", which is what such a run used.
+    """
     out = []
     with open(path, encoding="utf-8", newline="") as fh:
         for row in csv.DictReader(fh):
@@ -121,9 +130,16 @@ def read_episodes(path: Path) -> list[dict[str, Any]]:
                 "episode": int(row["episode"]), "seed": int(row["seed"]),
                 "n_collisions": int(row["n_collisions"]),
                 "collided": row["collided"] == "1", "success": row["success"] == "1",
-                "recognition_s": float(row["recognition_s"]) if row["recognition_s"] else None,
+                "recognition_s": _optional_float(row["recognition_s"]),
             }  # fmt: skip
             for col in ("time_s", "tracking_error_cm", "max_error_cm", "effort_Ns"):
                 typed[col] = float(row[col])
+            default_method = "paper" if row["mode"] == "multi" else ""
+            typed["method"] = row.get("method", default_method)
+            for col in ("trapped_s", "wrong_guide_s", "disagreement_Ns"):
+                typed[col] = _optional_float(row.get(col))
+            recognised = row.get("recognised") or None
+            typed["recognised"] = None if recognised is None else recognised == "1"
+            typed["final_guide"] = row.get("final_guide", "")
             out.append(typed)
     return out

@@ -35,6 +35,7 @@ from pvf_gym.benchmark.design import (
     OperatorSpec,
     check_env_kwargs,
     format_env_kwargs,
+    make_kwargs,
     resolve_factory,
 )
 from pvf_gym.benchmark.operator import check_operator
@@ -51,7 +52,11 @@ def check_operators(operators: Sequence[OperatorSpec]) -> None:
 
 
 def check_operators_on_env(
-    operators: Sequence[OperatorSpec], env_kwargs: dict[str, Any], mode: str, task: str
+    operators: Sequence[OperatorSpec],
+    env_kwargs: dict[str, Any],
+    mode: str,
+    task: str,
+    env_id: str = ENV_ID,
 ) -> None:
     """Build every operator once here and step it on a reset env: an OperatorError if not.
 
@@ -59,7 +64,7 @@ def check_operators_on_env(
     worker starts, so a factory that raises or returns no operator is one line naming
     the operator, not a traceback from each worker.
     """
-    env = gym.make(ENV_ID, assistance=mode, **check_env_kwargs(env_kwargs))
+    env = gym.make(env_id, **make_kwargs(check_env_kwargs(env_kwargs), mode, ""))
     try:
         for spec in operators:
             check_operator(spec.name, spec.build, env, task)
@@ -67,8 +72,13 @@ def check_operators_on_env(
         env.close()
 
 
-def check_env(env_kwargs: dict[str, Any], mode: str) -> tuple[str, ...]:
+def check_env(
+    env_kwargs: dict[str, Any], mode: str, env_id: str = ENV_ID, method: str = ""
+) -> tuple[str, ...]:
     """Build one env with ``env_kwargs`` now and return its tasks; a bad value fails here.
+
+    ``env_id`` is the registered env, ``method`` the assistance method of a "multi" env
+    (a bad method or ``assistance_params`` fails here too).
 
     The tasks are the env's (its guides' names), so the design can be made from them.
 
@@ -77,12 +87,14 @@ def check_env(env_kwargs: dict[str, Any], mode: str) -> tuple[str, ...]:
     value, but on one line (MuJoCo's XML errors span several) and without the suffix
     Gymnasium appends to a TypeError, which repeats the kwargs.
     """
+    kwargs = check_env_kwargs(env_kwargs)
     try:
-        env = gym.make(ENV_ID, assistance=mode, **check_env_kwargs(env_kwargs))
+        env = gym.make(env_id, **make_kwargs(kwargs, mode, method))
     except (ValueError, TypeError, OSError) as exc:
         message = str(exc).split(" was raised from the environment creator")[0]
+        which = f" with assistance_method {method!r}" if method else ""
         raise ValueError(
-            f"{ENV_ID} rejects the env kwargs {format_env_kwargs(env_kwargs)}: "
+            f"{env_id}{which} rejects the env kwargs {format_env_kwargs(kwargs)}: "
             + " ".join(message.split())
         ) from exc
     tasks = tuple(env.unwrapped.tasks)
@@ -102,6 +114,7 @@ class Job:
     out: Path
     design: list[EpisodeSpec]
     env_kwargs: dict[str, Any] = field(default_factory=dict)
+    env_id: str = ENV_ID
 
 
 def run_design(
@@ -166,6 +179,7 @@ def _run_jobs(
 ) -> tuple[bool, RunStats]:
     check_operators(operators)
     kwargs = [check_env_kwargs(job.env_kwargs) for job in jobs]
+    env_ids = [job.env_id for job in jobs]
     files: list[EpisodeFile] = []
     todo: list[tuple[int, EpisodeSpec]] = []
     try:
@@ -192,14 +206,14 @@ def _run_jobs(
             n = workers or os.cpu_count() or 1
             stats = RunStats("local", n)
             try:
-                stats = run_local(todo, operators, kwargs, n, record)
+                stats = run_local(todo, operators, kwargs, n, record, env_ids)
             except KeyboardInterrupt:
                 return False, stats
         else:
             n = workers or connection.cpus()
             stats = RunStats("ray", n)
             try:
-                stats = run_ray(todo, operators, kwargs, n, record, connection)
+                stats = run_ray(todo, operators, kwargs, n, record, connection, env_ids)
             except KeyboardInterrupt:
                 return False, stats
         complete = True

@@ -12,6 +12,12 @@ comparison is paired on (user, episode) within a task:
 
 Every comparison also gets a 95 % percentile-bootstrap interval of the mean difference
 (b − a), and Holm-adjusted p-values over the three comparisons of each task × measure.
+A measure that does not apply to an episode (``recognised`` outside "multi", a measure a
+file from before it lacks) is None there, and such pairs are left out.
+
+The assistance methods are compared the same way, in "multi" only
+(:func:`compare_methods`): every pair of methods, paired by (user, task, episode), which
+share the seed, with Holm over the method pairs of each task × measure.
 Pairs from the same user are not independent; with four users a cluster bootstrap would
 be meaningless, so the intervals treat pairs as independent and say so. Beside them,
 ``mixed_models`` holds the mode effects of a linear mixed model with a random intercept
@@ -29,14 +35,17 @@ from scipy import stats as sps
 from pvf_gym.benchmark.mixed import mixed_models
 from pvf_gym.control import ASSISTANCE_MODES
 
-BINARY = ("collided", "success")
-CONTINUOUS = ("time_s", "tracking_error_cm", "max_error_cm", "effort_Ns", "n_collisions")
+BINARY = ("collided", "success", "recognised")
+CONTINUOUS = ("time_s", "tracking_error_cm", "max_error_cm", "effort_Ns", "n_collisions",
+              "trapped_s", "wrong_guide_s", "disagreement_Ns")  # fmt: skip
 COMPARISONS = (("none", "single"), ("none", "multi"), ("single", "multi"))
 STATS_FORMAT_VERSION = 1
 
 
 def _values(rows: Sequence[dict[str, Any]], measure: str) -> np.ndarray:
-    return np.array([float(r[measure]) for r in rows], dtype=np.float64)
+    """The measure's values over ``rows``, those where it does not apply (None) left out."""
+    return np.array([float(v) for r in rows if (v := r.get(measure)) is not None],
+                    dtype=np.float64)  # fmt: skip
 
 
 def summarise(rows: Sequence[dict[str, Any]], tasks: Sequence[str] | None = None) -> dict[str, Any]:
@@ -57,6 +66,7 @@ def summarise(rows: Sequence[dict[str, Any]], tasks: Sequence[str] | None = None
             recog = [r["recognition_s"] for r in sel if r["recognition_s"] is not None]
             entry["recognition_s"] = _describe(np.array(recog, dtype=np.float64))
             entry["recognised_fraction"] = len(recog) / len(sel) if mode == "multi" else None
+            # Only "multi" recognises; the fraction of its episodes with a recognition time.
             entry["collision_rate"] = float(np.mean(_values(sel, "collided")))
             entry["success_rate"] = float(np.mean(_values(sel, "success")))
             groups[task][mode] = entry
@@ -131,10 +141,40 @@ def holm(p_values: Sequence[float]) -> list[float]:
     return adjusted.tolist()
 
 
+def _paired_entry(
+    index: dict[tuple[str, str, str, int], dict[str, Any]],
+    pairs_keys: Sequence[tuple[str, int]],
+    task: str,
+    measure: str,
+    a_arm: str,
+    b_arm: str,
+    rng: np.random.Generator,
+) -> dict[str, Any] | None:
+    """One comparison a → b of ``measure`` on the (user, episode) pairs that have both values.
+
+    ``index`` maps (user, task, arm, episode) to rows, an arm being a mode or a method.
+    None when fewer than two pairs have both (the measure does not apply to one of them).
+    """
+    keys = [k for k in pairs_keys
+            if index.get((k[0], task, a_arm, k[1]), {}).get(measure) is not None
+            and index.get((k[0], task, b_arm, k[1]), {}).get(measure) is not None]  # fmt: skip
+    if len(keys) < 2:
+        return None
+    a = np.array([float(index[(u, task, a_arm, e)][measure]) for u, e in keys])
+    b = np.array([float(index[(u, task, b_arm, e)][measure]) for u, e in keys])
+    return {"task": task, "measure": measure, "a": a_arm, "b": b_arm,
+            "n_pairs": len(keys), "mean_a": float(a.mean()), "mean_b": float(b.mean()),
+            "mean_diff": float((b - a).mean()), "ci95_mean_diff": list(bootstrap_ci(b - a, rng)),
+            **paired_test(a, b, measure in BINARY)}  # fmt: skip
+
+
 def compare(
     rows: Sequence[dict[str, Any]], seed: int = 0, tasks: Sequence[str] | None = None
 ) -> dict[str, Any]:
-    """Paired comparisons none/single, none/multi, single/multi per task and measure."""
+    """Paired comparisons none/single, none/multi, single/multi per task and measure.
+
+    ``rows`` hold one method's "multi" episodes (see :func:`rows_of_method`).
+    """
     rng = np.random.default_rng(seed)
     index = {(r["user"], r["task"], r["mode"], r["episode"]): r for r in rows}
     out = []
@@ -143,17 +183,9 @@ def compare(
         for measure in (*CONTINUOUS, *BINARY):
             family = []
             for a_mode, b_mode in COMPARISONS:
-                keys = [k for k in pairs_keys
-                        if (k[0], task, a_mode, k[1]) in index and (k[0], task, b_mode, k[1]) in index]  # fmt: skip
-                if len(keys) < 2:
-                    continue
-                a = np.array([float(index[(u, task, a_mode, e)][measure]) for u, e in keys])
-                b = np.array([float(index[(u, task, b_mode, e)][measure]) for u, e in keys])
-                entry = {"task": task, "measure": measure, "a": a_mode, "b": b_mode,
-                         "n_pairs": len(keys), "mean_a": float(a.mean()), "mean_b": float(b.mean()),
-                         "mean_diff": float((b - a).mean()), "ci95_mean_diff": list(bootstrap_ci(b - a, rng)),
-                         **paired_test(a, b, measure in BINARY)}  # fmt: skip
-                family.append(entry)
+                entry = _paired_entry(index, pairs_keys, task, measure, a_mode, b_mode, rng)
+                if entry is not None:
+                    family.append(entry)
             for entry, p in zip(family, holm([e["p_value"] for e in family]), strict=True):
                 entry["p_holm"] = p
             out.extend(family)
@@ -164,4 +196,51 @@ def compare(
         "multiple_comparisons": "Holm over the three comparisons of each task x measure",
         "comparisons": out,
         "mixed_models": mixed_models(rows, task_order(rows, tasks)),
+    }
+
+
+def methods_in(rows: Sequence[dict[str, Any]], methods: Sequence[str] | None = None) -> list[str]:
+    """The methods of the "multi" rows: in the order of ``methods`` first, then of appearance."""
+    present = list(dict.fromkeys(r["method"] for r in rows if r["mode"] == "multi"))
+    first = [m for m in (methods or ()) if m in present]
+    return first + [m for m in present if m not in first]
+
+
+def rows_of_method(rows: Sequence[dict[str, Any]], method: str) -> list[dict[str, Any]]:
+    """The rows one method's comparison of the modes uses: "none", "single", its "multi"."""
+    return [r for r in rows if r["mode"] != "multi" or r["method"] == method]
+
+
+def compare_methods(
+    rows: Sequence[dict[str, Any]],
+    seed: int = 0,
+    tasks: Sequence[str] | None = None,
+    methods: Sequence[str] | None = None,
+) -> dict[str, Any]:
+    """Every pair of methods in "multi", per task and measure (module docstring).
+
+    A method's "multi" episode of (user, task, episode) has the seed of every other
+    method's, so the pairs are the same person with the same noise under two methods.
+    """
+    rng = np.random.default_rng(seed)
+    multi = [r for r in rows if r["mode"] == "multi"]
+    order = methods_in(multi, methods)
+    index = {(r["user"], r["task"], r["method"], r["episode"]): r for r in multi}
+    pairs = [(a, b) for i, a in enumerate(order) for b in order[i + 1 :]]
+    out = []
+    for task in task_order(multi, tasks):
+        pairs_keys = sorted({(r["user"], r["episode"]) for r in multi if r["task"] == task})
+        for measure in (*CONTINUOUS, *BINARY):
+            family = [e for a, b in pairs
+                      if (e := _paired_entry(index, pairs_keys, task, measure, a, b, rng)) is not None]  # fmt: skip
+            for entry, p in zip(family, holm([e["p_value"] for e in family]), strict=True):
+                entry["p_holm"] = p
+            out.extend(family)
+    return {
+        "format_version": STATS_FORMAT_VERSION,
+        "methods": order,
+        "pairing": "same user, task and episode seed across methods, in multi",
+        "ci": "95% percentile bootstrap of the mean difference (b - a), pairs resampled as independent",
+        "multiple_comparisons": "Holm over the method pairs of each task x measure",
+        "comparisons": out,
     }

@@ -68,12 +68,18 @@ def point_folder(index: int, point: Mapping[str, Any]) -> str:
 
 
 def sweep_record(
-    params: Mapping[str, Sequence[Any]], fixed: Mapping[str, Any], folders: Sequence[str]
+    params: Mapping[str, Sequence[Any]],
+    fixed: Mapping[str, Any],
+    folders: Sequence[str],
+    env_id: str = "pvf_gym/Cupboard-v0",
+    method: str = "paper",
 ) -> dict[str, Any]:
-    """The ``sweep.json`` of a grid: parameters, fixed env kwargs and one entry per point."""
+    """The ``sweep.json`` of a grid: scene, method, parameters, fixed env kwargs, the points."""
     points = grid_points(params)
     return {
         "format_version": SWEEP_FORMAT_VERSION,
+        "env_id": env_id,
+        "method": method,
         "params": {k: list(v) for k, v in params.items()},
         "env_kwargs": dict(fixed),
         "points": [{"folder": f, "params": p} for f, p in zip(folders, points, strict=True)],
@@ -81,17 +87,22 @@ def sweep_record(
 
 
 def check_same_grid(previous: Mapping[str, Any], record: Mapping[str, Any], where: Path) -> None:
-    """Refuse to resume a sweep folder with another grid; a point's folder would mix runs."""
-    keys = ("params", "env_kwargs")
+    """Refuse to resume a sweep folder with another grid; a point's folder would mix runs.
+
+    A sweep.json from before scenes and methods were recorded ran the defaults.
+    """
+    keys = ("params", "env_kwargs", "env_id", "method")
+    defaults = {"env_id": "pvf_gym/Cupboard-v0", "method": "paper"}
     if any(
-        json.dumps(previous.get(k), sort_keys=True) != json.dumps(record[k], sort_keys=True)
+        json.dumps(previous.get(k, defaults.get(k)), sort_keys=True)
+        != json.dumps(record[k], sort_keys=True)
         for k in keys
     ):
+        before = {k: previous.get(k, defaults.get(k)) for k in keys}
         raise ValueError(
-            f"{where} holds a sweep of {json.dumps(previous.get('params'))} with env kwargs "
-            f"{json.dumps(previous.get('env_kwargs'))}, not {json.dumps(record['params'])} with "
-            f"{json.dumps(record['env_kwargs'])}; rerun with the same --param and --env-kwarg "
-            "flags or use another --out folder"
+            f"{where} holds a sweep of {json.dumps(before)}, not "
+            f"{json.dumps({k: record[k] for k in keys})}; rerun with the same --param and "
+            "--env-kwarg flags, --env-id and --methods, or use another --out folder"
         )
 
 

@@ -15,13 +15,19 @@ from typing import Any, NoReturn
 
 from pvf_gym.benchmark.backends import BackendError, import_ray
 from pvf_gym.benchmark.design import (
+    DEFAULT_METHOD,
     EpisodeSpec,
     OperatorSpec,
     check_choices,
+    check_env_id,
     check_env_kwargs,
+    check_methods,
     check_same_env_kwargs,
+    check_same_scene,
     make_design,
+    nest_dotted,
     resolve_factory,
+    scene_folders,
 )
 from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
@@ -73,6 +79,23 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
     )
     p.add_argument("--tasks", default=None,
                    help="comma-separated tasks (default: all of the env's, i.e. its guides' names)")  # fmt: skip
+    p.add_argument(
+        "--methods",
+        default=DEFAULT_METHOD,
+        help=f"(default {DEFAULT_METHOD!r}) comma-separated assistance methods compared in "
+        "'multi' (the env's assistance_method): registered names (pvf_gym.assist.available(), "
+        "e.g. paper,hard,escape,blend,confidence) or MODULE:FACTORY; 'none' and 'single' run "
+        "once and are shared by every method",
+    )
+    p.add_argument(
+        "--env-id",
+        action="append",
+        default=None,
+        metavar="ENV_ID",
+        help="registered env to benchmark (default pvf_gym/Cupboard-v0; also "
+        "pvf_gym/CupboardThree-v0, pvf_gym/CupboardArm6-v0, pvf_gym/Fork-v0); repeatable: "
+        "one run per scene in OUT/<env id>/ and one leaderboard.md over them",
+    )
     p.add_argument("--seed", type=int, default=0)
     p.add_argument(
         "--workers",
@@ -243,6 +266,9 @@ def parse_value(text: str) -> Any:
 def parse_env_kwargs(tokens: Sequence[str]) -> dict[str, Any]:
     """The ``--env-kwarg KEY=VALUE`` flags as a dict; errors name the token and what is valid.
 
+    ``KWARG.KEY=VALUE`` sets one entry of a dict-valued kwarg, e.g.
+    ``assistance_params.escape_factor=120`` (see :func:`~pvf_gym.benchmark.design.nest_dotted`).
+
     Keys are checked against the env's signature here, before any file is written, so a
     typo costs nothing; the values are checked by building one env (see ``run``).
     """
@@ -270,7 +296,7 @@ def parse_env_kwargs(tokens: Sequence[str]) -> dict[str, Any]:
         except ValueError as exc:
             raise EnvKwargError(f"--env-kwarg {token!r}: {exc}") from exc
         kwargs[key] = value
-    return kwargs
+    return nest_dotted(kwargs)
 
 
 def previous_design(path: Path) -> dict[str, Any] | None:
@@ -288,6 +314,11 @@ def previous_design(path: Path) -> dict[str, Any] | None:
     return design
 
 
+def command_line() -> str | None:
+    """The ``pvf ...`` command this process runs, or None when it is not the ``pvf`` script."""
+    return " ".join(["pvf", *sys.argv[1:]]) if sys.argv[0].endswith("pvf") else None
+
+
 def design_record(
     args: argparse.Namespace,
     specs: Sequence[OperatorSpec],
@@ -295,16 +326,20 @@ def design_record(
     modes: Sequence[str],
     env_kwargs: dict[str, Any],
     design: Sequence[EpisodeSpec],
+    env_id: str | None = None,
+    methods: Sequence[str] = (DEFAULT_METHOD,),
 ) -> dict[str, Any]:
     """The ``design.json`` of a run (``pvf sweep`` writes one per grid point too)."""
+    from pvf_gym import ENV_ID
+
     return {
-        "command": " ".join(["pvf", *sys.argv[1:]]) if sys.argv[0].endswith("pvf") else None,
+        "env_id": env_id or ENV_ID, "methods": list(methods), "command": command_line(),
         "operators": [{"name": s.name, "factory": s.factory, "kwargs": s.kwargs} for s in specs],
         **({"by": args.by, "operator_groups": operator_groups(specs)} if args.by != "pooled" else {}),
         "tasks": list(tasks), "modes": list(modes), "episodes": args.episodes, "seed": args.seed,
         "env_kwargs": env_kwargs,
         "episodes_planned": [{"user": s.user, "task": s.task, "mode": s.mode, "episode": s.episode,
-                              "seed": s.seed, "order": s.order} for s in design],
+                              "seed": s.seed, "order": s.order, "method": s.method} for s in design],
     }  # fmt: skip
 
 
@@ -317,6 +352,17 @@ def check_counts_and_modes(args: argparse.Namespace) -> tuple[str, ...]:
     return check_choices(
         tuple(m.strip() for m in args.modes.split(",") if m.strip()), ASSISTANCE_MODES, "--modes"
     )
+
+
+def check_methods_and_scenes(args: argparse.Namespace) -> tuple[tuple[str, ...], list[str]]:
+    """``--methods`` and ``--env-id`` checked: (methods, env ids); a ValueError names the bad one."""
+    methods = check_methods(tuple(m.strip() for m in args.methods.split(",") if m.strip()))
+    from pvf_gym import ENV_ID
+
+    env_ids = [check_env_id(e.strip()) for e in (args.env_id or [ENV_ID])]
+    if len(set(env_ids)) != len(env_ids):
+        raise ValueError(f"repeated --env-id in {env_ids}")
+    return methods, env_ids
 
 
 def run_with_progress(
@@ -364,68 +410,93 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         modes = check_counts_and_modes(args)
+        methods, env_ids = check_methods_and_scenes(args)
         specs = operator_specs(args.operators, args.users, args.seed)
         env_kwargs = parse_env_kwargs(args.env_kwarg)
         check_backend(args.backend, args.ray_address)
     except ValueError as exc:
         _usage_error(str(exc))
-    from pvf_gym.benchmark.runner import check_env
+    from pvf_gym.benchmark.runner import check_env, check_operators_on_env
 
+    scene_tasks: dict[str, tuple[str, ...]] = {}
     try:
-        env_tasks = check_env(env_kwargs, modes[0])
-    except ValueError as exc:
-        _usage_error(str(exc))
-    from pvf_gym.benchmark.runner import check_operators_on_env
-
-    try:
-        check_operators_on_env(specs, env_kwargs, modes[0], env_tasks[0])
+        for env_id in env_ids:
+            scene_tasks[env_id] = check_env(env_kwargs, modes[0], env_id)
+            for method in methods if "multi" in modes else ():
+                check_env(env_kwargs, "multi", env_id, method)
     except ValueError as exc:
         _usage_error(str(exc))
     try:
-        tasks = (
-            env_tasks
-            if args.tasks is None
-            else check_choices(
-                tuple(t.strip() for t in args.tasks.split(",") if t.strip()), env_tasks, "--tasks"
-            )
-        )
-        design = make_design(specs, tasks, modes, args.episodes, args.seed, all_tasks=env_tasks)
+        check_operators_on_env(specs, env_kwargs, modes[0], scene_tasks[env_ids[0]][0], env_ids[0])
     except ValueError as exc:
-        _usage_error(f"{exc} (the tasks are the guides' names)")
+        _usage_error(str(exc))
+    designs: dict[str, tuple[tuple[str, ...], list[EpisodeSpec]]] = {}
+    for env_id, env_tasks in scene_tasks.items():
+        try:
+            tasks = (
+                env_tasks
+                if args.tasks is None
+                else check_choices(
+                    tuple(t.strip() for t in args.tasks.split(",") if t.strip()), env_tasks,
+                    "--tasks" if len(env_ids) == 1 else f"--tasks of {env_id}",
+                )
+            )  # fmt: skip
+            designs[env_id] = (tasks, make_design(specs, tasks, modes, args.episodes, args.seed,
+                                                  all_tasks=env_tasks, methods=methods))  # fmt: skip
+        except ValueError as exc:
+            _usage_error(f"{exc} (the tasks are the guides' names)")
 
     args.by = resolve_by(args.by, specs)
     out = args.out or Path("runs") / f"benchmark-{dt.datetime.now():%Y%m%d-%H%M%S}"
+    folders = scene_folders(out, env_ids)
     try:
-        previous = previous_design(out / "design.json")
-        if previous is not None:
-            check_same_env_kwargs(previous, env_kwargs, str(out))
+        for env_id, folder in folders.items():
+            previous = previous_design(folder / "design.json")
+            if previous is not None:
+                check_same_env_kwargs(previous, env_kwargs, str(folder))
+                check_same_scene(previous, env_id, str(folder))
     except ValueError as exc:
         _usage_error(str(exc))
-    out.mkdir(parents=True, exist_ok=True)
-    write_json(out / "design.json", design_record(args, specs, tasks, modes, env_kwargs, design))
-
     from pvf_gym.benchmark.runner import Job
 
-    complete, seconds, already = run_with_progress([Job(out, design, env_kwargs)], specs, args)
+    jobs = []
+    for env_id, folder in folders.items():
+        tasks, design = designs[env_id]
+        folder.mkdir(parents=True, exist_ok=True)
+        write_json(folder / "design.json",
+                   design_record(args, specs, tasks, modes, env_kwargs, design, env_id, methods))  # fmt: skip
+        jobs.append(Job(folder, design, env_kwargs, env_id))
+
+    complete, seconds, already = run_with_progress(jobs, specs, args)
     if not complete:
         print(
-            f"stopped: {out / 'episodes.csv'} keeps the finished episodes; rerun the same command to resume"
+            f"stopped: {out}/**/episodes.csv keep the finished episodes; rerun the same command to resume"
         )
         return 130
-    title = (
-        f"pvf benchmark: {_count(len(specs), 'operator')} × {_count(len(tasks), 'task')} × "
-        f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
-    )
     groups = operator_groups(specs) if args.by == "operator" else None
-    table = write_outputs(out, args.seed, title, groups=groups)
-    print(table)
+    for env_id, folder in folders.items():
+        tasks = designs[env_id][0]
+        scene = f" on {env_id}" if len(env_ids) > 1 else ""
+        title = (
+            f"pvf benchmark{scene}: {_count(len(specs), 'operator')} × {_count(len(tasks), 'task')} × "
+            f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
+        )
+        table = write_outputs(folder, args.seed, title, groups=groups)
+        if len(env_ids) == 1:
+            print(table)
+    from pvf_gym.benchmark.leaderboard import write_leaderboard
+
+    board = write_leaderboard(out / "leaderboard.md", folders, methods, command_line())
+    if len(env_ids) > 1 or len(methods) > 1:
+        print(board)
     workers = (
         _count(args.workers or os.cpu_count() or 1, "worker")
         if args.workers or args.backend != "ray"
         else "all workers"
     )
+    total = sum(len(job.design) for job in jobs)
     print(
-        f"{len(design) - already} episodes run in {seconds:.1f} s with {workers} "
+        f"{total - already} episodes run in {seconds:.1f} s with {workers} "
         f"({args.backend}); outputs in {out}/"
     )
     return 0

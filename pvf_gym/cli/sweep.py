@@ -3,9 +3,14 @@
     pvf sweep --param k=300,700,1500 --param b=20,50 --param energy_tank=false,true \
         --operators population --out runs/sweep_gains
     pvf sweep --param k=300,700 --backend ray --ray-address auto --out runs/sweep_k
+    pvf sweep --methods escape --param assistance_params.escape_factor=100,150 \
+        --env-id pvf_gym/Fork-v0 --out runs/sweep_escape
 
 Every flag of ``pvf benchmark`` means the same here; ``--param KEY=V1,V2,...`` (repeatable)
-names a ``CupboardEnv`` keyword and its values, parsed like ``--env-kwarg`` values. All
+names a ``CupboardEnv`` keyword and its values, parsed like ``--env-kwarg`` values;
+``KWARG.KEY`` sweeps one entry of a dict-valued keyword, e.g. a method's parameter
+``assistance_params.escape_factor`` (given to the "multi" envs only). A sweep runs one
+``--methods`` method and one ``--env-id`` scene. All
 points' episodes go to one set of workers, so the start-up is paid once; each point is a
 benchmark run of its own under ``OUT/points/`` (see :mod:`pvf_gym.benchmark.sweep`).
 """
@@ -19,12 +24,13 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from pvf_gym.benchmark.design import check_choices, check_env_kwargs, make_design
+from pvf_gym.benchmark.design import check_choices, check_env_kwargs, make_design, nest_dotted
 from pvf_gym.cli.benchmark import (
     _count,
     add_design_arguments,
     check_backend,
     check_counts_and_modes,
+    check_methods_and_scenes,
     check_same_env_kwargs,
     design_record,
     operator_groups,
@@ -70,7 +76,9 @@ def parse_params(tokens: Sequence[str], fixed: dict[str, Any]) -> dict[str, list
             raise ValueError(f"--param {token!r} must be KEY=V1,V2,...")
         if key in params:
             raise ValueError(f"--param {key!r} given twice; give all its values in one flag")
-        if key in fixed:
+        head = key.partition(".")[0]
+        inner = fixed.get(head)
+        if key in fixed or (head != key and isinstance(inner, dict) and key.partition(".")[2] in inner):
             raise ValueError(f"--param {key!r} is also an --env-kwarg; give it in one of them")
         try:
             check_env_kwargs({key: None})
@@ -101,14 +109,24 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         modes = check_counts_and_modes(args)
+        methods, env_ids = check_methods_and_scenes(args)
+        if len(methods) > 1 or len(env_ids) > 1:
+            raise ValueError(
+                "pvf sweep runs one --methods method on one --env-id scene; compare several "
+                "with pvf benchmark --methods/--env-id"
+            )
+        env_id = env_ids[0]
         specs = operator_specs(args.operators, args.users, args.seed)
         fixed = parse_env_kwargs(args.env_kwarg)
         params = parse_params(args.param, fixed)
         check_backend(args.backend, args.ray_address)
         points = grid_points(params)
-        kwargs = [{**fixed, **point} for point in points]
-        env_tasks = [check_env(k, modes[0]) for k in kwargs]
-        check_operators_on_env(specs, kwargs[0], modes[0], env_tasks[0][0])
+        kwargs = [nest_dotted({**fixed, **point}) for point in points]
+        env_tasks = [check_env(k, modes[0], env_id) for k in kwargs]
+        if "multi" in modes:
+            for k in kwargs:
+                check_env(k, "multi", env_id, methods[0])
+        check_operators_on_env(specs, kwargs[0], modes[0], env_tasks[0][0], env_id)
         designs = []
         for point, tasks in zip(points, env_tasks, strict=True):
             chosen = (
@@ -120,15 +138,16 @@ def run(args: argparse.Namespace) -> int:
                 )
             )  # fmt: skip
             designs.append((chosen, make_design(specs, chosen, modes, args.episodes, args.seed,
-                                                all_tasks=tasks)))  # fmt: skip
+                                                all_tasks=tasks, methods=methods)))  # fmt: skip
     except ValueError as exc:
         usage_error("pvf sweep", str(exc))
 
     args.by = resolve_by(args.by, specs)
     out = args.out or Path("runs") / f"sweep-{dt.datetime.now():%Y%m%d-%H%M%S}"
     folders = [point_folder(i, p) for i, p in enumerate(points)]
-    record = sweep_record(params, fixed, folders)
-    jobs = [Job(out / "points" / f, d, k) for f, (_, d), k in zip(folders, designs, kwargs, strict=True)]  # fmt: skip
+    record = sweep_record(params, fixed, folders, env_id, methods[0])
+    jobs = [Job(out / "points" / f, d, k, env_id)
+            for f, (_, d), k in zip(folders, designs, kwargs, strict=True)]  # fmt: skip
     try:
         previous = previous_design(out / "sweep.json")
         if previous is not None:
@@ -145,7 +164,7 @@ def run(args: argparse.Namespace) -> int:
         job.out.mkdir(parents=True, exist_ok=True)
         write_json_atomic(
             job.out / "design.json",
-            design_record(args, specs, tasks, modes, job.env_kwargs, design),
+            design_record(args, specs, tasks, modes, job.env_kwargs, design, env_id, methods),
         )
 
     complete, seconds, already = run_with_progress(jobs, specs, args)
