@@ -237,7 +237,9 @@ def check_claims() -> list[str]:
         failures.append("goals too far apart")
     env = gym.make("pvf_gym/Fork-v0")
     gap = shared_gap(np.array(env.unwrapped.rails))
-    print(f"guides {env.unwrapped.guide_names}: largest gap over the first third {100 * gap:.2f} cm")
+    print(
+        f"guides {env.unwrapped.guide_names}: largest gap over the first third {100 * gap:.2f} cm"
+    )
     if gap > SHARED_TUBE:
         failures.append("guides do not share their first third")
     env.close()

@@ -108,7 +108,9 @@ def test_methods_cross_multi_only_and_share_the_seeds() -> None:
     for (user, task, episode, mode, method), seed in seeds.items():
         assert seed == seeds[(user, task, episode, "none", "")], (mode, method)
     same = {(s.user, s.task, s.mode, s.episode, s.seed) for s in one}
-    assert same == {(s.user, s.task, s.mode, s.episode, s.seed) for s in two if s.method != "escape"}
+    assert same == {
+        (s.user, s.task, s.mode, s.episode, s.seed) for s in two if s.method != "escape"
+    }
     assert len({s.key for s in two}) == len(two)
     with pytest.raises(ValueError, match="each once"):
         make_design(users, ("a",), methods=("paper", "paper"))
@@ -224,3 +226,31 @@ def test_two_scenes_one_leaderboard_and_resume(
         main([*one_scene[:-1], "pvf_gym/CupboardThree-v0", "--tasks", "top"])
     assert exit_info.value.code == 2
     assert "was run on pvf_gym/Fork-v0, not pvf_gym/CupboardThree-v0" in capsys.readouterr().err
+
+
+def test_sweep_of_a_method_parameter(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    """``--param assistance_params.KEY=...`` reaches the multi env of the one method swept."""
+    out = tmp_path / "sweep"
+    flags = ["sweep", "--out", str(out), "--methods", "escape", "--env-id", "pvf_gym/Fork-v0",
+             "--param", "assistance_params.escape_factor=20,150", "--operators",
+             "straight=agents:StraightPushOperator?force_limit=20", "--episodes", "1",
+             "--modes", "multi", "--tasks", "centre", "--workers", "1", "--no-progress"]  # fmt: skip
+    assert main(flags) == 0
+    record = json.loads((out / "sweep.json").read_text())
+    assert (record["env_id"], record["method"]) == ("pvf_gym/Fork-v0", "escape")
+    factors = []
+    for point in record["points"]:
+        design = json.loads((out / "points" / point["folder"] / "design.json").read_text())
+        factors.append(design["env_kwargs"]["assistance_params"]["escape_factor"])
+        (row,) = read_episodes(out / "points" / point["folder"] / "episodes.csv")
+        assert row["method"] == "escape"
+    assert factors == [20, 150]
+    with pytest.raises(SystemExit) as exit_info:
+        main([*flags[:7], "--param", "assistance_params.no_such=1", *flags[9:]])
+    err = capsys.readouterr().err.strip()
+    assert exit_info.value.code == 2 and len(err.splitlines()) == 1
+    assert "no_such" in err and "escape_factor" in err, err
+    with pytest.raises(SystemExit) as exit_info:
+        main([*flags[:4], "paper,escape", *flags[5:]])
+    assert exit_info.value.code == 2
+    assert "one --methods method" in capsys.readouterr().err

@@ -1,7 +1,9 @@
-"""The two extra scenes shipped to prove the scene contract, each with its own guides.
+"""The extra scenes shipped to prove the scene contract, each with its own guides.
 
-The 6-DoF arm (UR5e kinematics) before the two-shelf cupboard and the iiwa before a three-shelf
-cupboard: loading, API conformance, gravity compensation, and that the guides are needed and work.
+The 6-DoF arm (UR5e kinematics) before the two-shelf cupboard, the iiwa before a three-shelf
+cupboard, and the fork (three goals side by side whose guides share their first third):
+loading, API conformance, gravity compensation, that the guides are needed and work, and
+that each is registered by name.
 """
 
 from __future__ import annotations
@@ -31,6 +33,7 @@ SCENES: dict[str, tuple[str, str, tuple[str, ...]]] = {
         "three_shelves_guides.npz",
         ("top", "middle", "bottom"),
     ),
+    "fork": ("fork_cupboard.xml", "fork_guides.npz", ("right", "centre", "left")),
 }
 """Scene file, guide library and the tasks it defines (in file order), by a short name."""
 CASES = [(scene, task) for scene, (_, _, tasks) in SCENES.items() for task in tasks]
@@ -111,3 +114,64 @@ def test_population_member_succeeds_with_guides_in_multi(scene: str, task: str) 
     env = gym.make(pvf_gym.ENV_ID, **_kwargs(scene, assistance="multi", task=task))
     log = run_episode(env, make_population(4, seed=0)[0], seed=0)
     assert log.success and log.n_collisions == 0
+
+
+REGISTERED = {
+    "pvf_gym/CupboardArm6-v0": "arm6",
+    "pvf_gym/CupboardThree-v0": "three_shelves",
+    "pvf_gym/Fork-v0": "fork",
+}
+
+
+@pytest.mark.parametrize(("env_id", "scene"), REGISTERED.items())
+def test_each_scene_is_registered_with_its_scene_and_guides(env_id: str, scene: str) -> None:
+    """``gym.make(id)`` loads the scene and its own guides; a user's kwargs still override."""
+    xml, _, tasks = SCENES[scene]
+    env = gym.make(env_id)
+    assert env.unwrapped.scene.xml_path.name == xml
+    assert env.unwrapped.tasks == tasks
+    assert env.spec is not None and env.spec.max_episode_steps == pvf_gym.MAX_EPISODE_STEPS
+    env.close()
+    other = gym.make(env_id, **_kwargs("three_shelves", assistance="none"))
+    assert other.unwrapped.tasks == SCENES["three_shelves"][2]
+    other.close()
+    assert gym.make(pvf_gym.ENV_ID).unwrapped.tasks == ("upper", "lower")
+
+
+def _shared_gap(rails: np.ndarray) -> float:
+    """Largest distance of a point of one guide's first third from another guide's mean."""
+    third = rails.shape[1] // 3 + 1
+    return max(
+        float(np.linalg.norm(rails[i, :third, None] - rails[j][None], axis=2).min(axis=1).max())
+        for i in range(len(rails))
+        for j in range(len(rails))
+        if i != j
+    )
+
+
+def test_fork_guides_share_their_first_third_and_goals_are_close() -> None:
+    """The fork's claim: recognition has nothing to go on for the first third of the way."""
+    env = gym.make("pvf_gym/Fork-v0").unwrapped
+    goals = np.array([env.task_goal(t) for t in env.tasks])
+    assert max(np.linalg.norm(a - b) for a in goals for b in goals) <= 0.20
+    rails = np.array(env.rails)
+    assert _shared_gap(rails) < 0.02
+    ends = rails[:, -1]
+    assert min(np.linalg.norm(ends[i] - ends[j]) for i in range(3) for j in range(i + 1, 3)) > 0.06
+
+
+def test_paper_weighting_traps_a_straight_push_on_the_fork() -> None:
+    """Pushing straight at 20 N, multi with the paper's weights stalls on a wrong guide."""
+    env = gym.make("pvf_gym/Fork-v0", assistance="multi", task="centre")
+    log = run_episode(
+        env, StraightPushOperator(max_force=env.unwrapped.max_force, force_limit=20.0), seed=0
+    )
+    from pvf_gym.benchmark.measures import episode_measures
+
+    m = episode_measures(log, "multi")
+    assert not log.success and m["trapped_s"] > 5.0 and m["final_guide"] not in ("", "centre")
+    single = gym.make("pvf_gym/Fork-v0", assistance="single", task="centre")
+    log = run_episode(
+        single, StraightPushOperator(max_force=single.unwrapped.max_force, force_limit=20.0), seed=0
+    )
+    assert log.success

@@ -195,10 +195,8 @@ def available_methods() -> tuple[str, ...]:
 
     A ``MODULE:FACTORY`` method is valid as well; the env checks it when it is built.
     """
-    try:
-        from pvf_gym import assist
-    except ImportError:  # an env from before the methods: only the paper's weighting
-        return (DEFAULT_METHOD,)
+    from pvf_gym import assist
+
     return tuple(assist.available())
 
 

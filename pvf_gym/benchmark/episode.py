@@ -87,20 +87,9 @@ def operator_intent(operator: Operator, task: str) -> str:
     return task if intent is None else str(intent)
 
 
-def applied_weights(info: dict[str, Any], assistance: str, names: list[str]) -> FloatArray:
-    """``info["guide_weights"]``; for an env from before that key, what it applied then.
-
-    Before the assistance methods, "multi" applied the probabilities, "single" weight 1 on
-    the task's guide and "none" nothing.
-    """
-    if "guide_weights" in info:
-        return np.asarray(info["guide_weights"], dtype=np.float64)
-    if assistance == "multi":
-        return np.asarray(info["guide_probabilities"], dtype=np.float64)
-    weights = np.zeros(len(names))
-    if assistance == "single":
-        weights[guide_index(str(info["task"]), names)] = 1.0
-    return weights
+def method_name(env: Any) -> str:
+    """The assistance method the (unwrapped) env's controller runs, e.g. ``"paper"``."""
+    return str(env.controller.method.name)
 
 
 def place_of(env: Any, task: str) -> FloatArray:
@@ -147,11 +136,14 @@ def run_episode(
         success=bool(rows[-1]["success"]),
         physics_error=bool(rows[-1]["physics_error"]),
         returns=total,
-        weights=np.array([applied_weights(r, unwrapped.assistance, names) for r in rows]),
+        weights=np.array([r["guide_weights"] for r in rows]),
         object_distances=np.array(
-            [np.linalg.norm(r["object_position"] - places[i]) for r, i in zip(rows, intents, strict=True)]
+            [
+                np.linalg.norm(r["object_position"] - places[i])
+                for r, i in zip(rows, intents, strict=True)
+            ]
         ),
         place_tolerance=float(unwrapped.success_tolerance),
         intents=intents,
-        method=str(getattr(unwrapped, "assistance_method", "paper")),
+        method=method_name(unwrapped),
     )

@@ -35,7 +35,9 @@ REFERENCES = {"none": "none (gravity compensation)", "single": "single (intended
 """The modes shown as reference rows, with their labels."""
 
 
-def arms(scenes: Mapping[str, Sequence[dict[str, Any]]], methods: Sequence[str] | None) -> list[str]:
+def arms(
+    scenes: Mapping[str, Sequence[dict[str, Any]]], methods: Sequence[str] | None
+) -> list[str]:
     """The rows: the reference modes present, then every method (``methods`` order first)."""
     every = [r for rows in scenes.values() for r in rows]
     present = [m for m in REFERENCES if any(r["mode"] == m for r in every)]
@@ -93,8 +95,8 @@ def leaderboard_markdown(
         "Means over every task, user and episode of the scene. `trapped_s`: time pushing "
         "over 10 N with the wrist below 2 cm/s and the object not at its place; "
         "`wrong_guide_s`: time another guide than the intended one holds the largest "
-        "applied weight, above 0.5. \"none\" and \"single\" are the references; each "
-        "method runs in \"multi\" on the same users, tasks and seeds.",
+        'applied weight, above 0.5. "none" and "single" are the references; each '
+        'method runs in "multi" on the same users, tasks and seeds.',
         "",
         "| " + " | ".join(header) + " |",
         "|" + "---|" * len(header),

@@ -86,7 +86,9 @@ def write_outputs(out: Path, seed: int, title: str, groups: Mapping[str, str] | 
     tasks = recorded.get("tasks")
     methods = methods_in(rows, recorded.get("methods"))
     if len(methods) <= 1:
-        named = f"{title} (multi: method {methods[0]})" if methods and methods != ["paper"] else title
+        named = (
+            f"{title} (multi: method {methods[0]})" if methods and methods != ["paper"] else title
+        )
         summary, stats, table, facets = report_set(rows, seed, tasks, named, groups)
     else:
         parts = {m: report_set(rows_of_method(rows, m), seed, tasks, f"{title}: method {m}", groups)

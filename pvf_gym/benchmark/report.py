@@ -88,7 +88,9 @@ def _recognition_cell(group: dict[str, Any]) -> str:
 
 def _delta(c: dict[str, Any]) -> str:
     """Δ mean [95% CI], in percentage points for the 0/1 measures."""
-    scale, unit = (100.0, " pp") if c["measure"] in ("collided", "success", "recognised") else (1.0, "")
+    scale, unit = (
+        (100.0, " pp") if c["measure"] in ("collided", "success", "recognised") else (1.0, "")
+    )
     lo, hi = c["ci95_mean_diff"]
     return f"{scale * c['mean_diff']:+.3f}{unit} [{scale * lo:+.3f}, {scale * hi:+.3f}]"
 

@@ -57,6 +57,7 @@ def check_operators_on_env(
     mode: str,
     task: str,
     env_id: str = ENV_ID,
+    method: str = "",
 ) -> None:
     """Build every operator once here and step it on a reset env: an OperatorError if not.
 
@@ -64,7 +65,7 @@ def check_operators_on_env(
     worker starts, so a factory that raises or returns no operator is one line naming
     the operator, not a traceback from each worker.
     """
-    env = gym.make(env_id, **make_kwargs(check_env_kwargs(env_kwargs), mode, ""))
+    env = gym.make(env_id, **make_kwargs(check_env_kwargs(env_kwargs), mode, method))
     try:
         for spec in operators:
             check_operator(spec.name, spec.build, env, task)

@@ -421,13 +421,15 @@ def run(args: argparse.Namespace) -> int:
     scene_tasks: dict[str, tuple[str, ...]] = {}
     try:
         for env_id in env_ids:
-            scene_tasks[env_id] = check_env(env_kwargs, modes[0], env_id)
+            scene_tasks[env_id] = check_env(env_kwargs, modes[0], env_id, methods[0])
             for method in methods if "multi" in modes else ():
                 check_env(env_kwargs, "multi", env_id, method)
     except ValueError as exc:
         _usage_error(str(exc))
     try:
-        check_operators_on_env(specs, env_kwargs, modes[0], scene_tasks[env_ids[0]][0], env_ids[0])
+        check_operators_on_env(
+            specs, env_kwargs, modes[0], scene_tasks[env_ids[0]][0], env_ids[0], methods[0]
+        )
     except ValueError as exc:
         _usage_error(str(exc))
     designs: dict[str, tuple[tuple[str, ...], list[EpisodeSpec]]] = {}

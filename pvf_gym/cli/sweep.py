@@ -78,7 +78,9 @@ def parse_params(tokens: Sequence[str], fixed: dict[str, Any]) -> dict[str, list
             raise ValueError(f"--param {key!r} given twice; give all its values in one flag")
         head = key.partition(".")[0]
         inner = fixed.get(head)
-        if key in fixed or (head != key and isinstance(inner, dict) and key.partition(".")[2] in inner):
+        if key in fixed or (
+            head != key and isinstance(inner, dict) and key.partition(".")[2] in inner
+        ):
             raise ValueError(f"--param {key!r} is also an --env-kwarg; give it in one of them")
         try:
             check_env_kwargs({key: None})
@@ -122,11 +124,11 @@ def run(args: argparse.Namespace) -> int:
         check_backend(args.backend, args.ray_address)
         points = grid_points(params)
         kwargs = [nest_dotted({**fixed, **point}) for point in points]
-        env_tasks = [check_env(k, modes[0], env_id) for k in kwargs]
+        env_tasks = [check_env(k, modes[0], env_id, methods[0]) for k in kwargs]
         if "multi" in modes:
             for k in kwargs:
                 check_env(k, "multi", env_id, methods[0])
-        check_operators_on_env(specs, kwargs[0], modes[0], env_tasks[0][0], env_id)
+        check_operators_on_env(specs, kwargs[0], modes[0], env_tasks[0][0], env_id, methods[0])
         designs = []
         for point, tasks in zip(points, env_tasks, strict=True):
             chosen = (
