@@ -18,7 +18,7 @@ from scipy import stats as sps
 from pvf_gym.benchmark.design import OperatorSpec, make_design, make_kwargs, nest_dotted
 from pvf_gym.benchmark.episode import EpisodeLog
 from pvf_gym.benchmark.leaderboard import leaderboard_markdown, leaderboard_table
-from pvf_gym.benchmark.measures import COLUMNS, episode_measures
+from pvf_gym.benchmark.measures import COLUMNS, episode_measures, wrong_guide_time
 from pvf_gym.benchmark.results import EpisodeFile, read_episodes
 from pvf_gym.benchmark.stats import compare_methods, holm
 from pvf_gym.cli import main
@@ -52,6 +52,10 @@ def test_trap_measures_against_hand_computation() -> None:
     # Intended a, a, c, c for steps 1-4. Step 1: b holds 0.7 > 0.5; step 2: a tie at 0.45;
     # step 3: the intended c holds 0.6; step 4: a holds 0.6 while c is intended.
     assert m["wrong_guide_s"] == pytest.approx(0.2)
+    # Weights need not sum to 1 (escape): another guide above 0.5 is wrong only if it also
+    # outweighs the intended one (step 1: 0.8 vs 0.7 no; step 2: 0.7 vs 0.8 yes).
+    weights = np.array([[0.0, 0.0], [0.7, 0.8], [0.8, 0.7]])
+    assert wrong_guide_time(weights, np.array([1, 1, 1]), 0.5) == pytest.approx(0.5)
     # Against the assistance: step 1 12 N (opposite), step 2 no assistance, step 3 along
     # it (20·0.6 = +12, not counted), step 4 11 N against (0, 0, -1): (12 + 11) N × 0.1 s.
     assert m["disagreement_Ns"] == pytest.approx(2.3)
