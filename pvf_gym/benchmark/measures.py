@@ -73,6 +73,8 @@ COLUMNS = (
 )  # fmt: skip
 """The columns of ``episodes.csv``, in order (fixed: outside checks read them). The
 columns after ``recognition_s`` were appended later; those before are unchanged."""
+APPENDED = COLUMNS[COLUMNS.index("recognition_s") + 1 :]
+"""The columns added with the assistance methods (issue 19), after the original ones."""
 
 MEASURES = (
     "time_s", "tracking_error_cm", "max_error_cm", "collided", "n_collisions", "effort_Ns",

@@ -17,7 +17,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from pvf_gym.benchmark.measures import COLUMNS
+from pvf_gym.benchmark.measures import APPENDED, COLUMNS
 from pvf_gym.files import atomic_write
 
 EpisodeKey = tuple[str, str, str, int, str]
@@ -25,10 +25,14 @@ EpisodeKey = tuple[str, str, str, int, str]
 
 
 def format_row(row: dict[str, Any]) -> str:
-    """One CSV line: floats in ``repr`` precision, booleans as 0/1, None as empty."""
+    """One CSV line: floats in ``repr`` precision, booleans as 0/1, None as empty.
+
+    The appended columns (:data:`~pvf_gym.benchmark.measures.APPENDED`) may be missing
+    from a row made before they existed (a hand-made row, an older caller): empty then.
+    """
     values = []
     for col in COLUMNS:
-        v = row[col]
+        v = row.get(col) if col in APPENDED else row[col]
         if v is None:
             values.append("")
         elif isinstance(v, bool):

@@ -31,6 +31,7 @@ from pvf_gym.benchmark.backends import (
     run_ray,
 )
 from pvf_gym.benchmark.design import (
+    DEFAULT_METHOD,
     EpisodeSpec,
     OperatorSpec,
     check_env_kwargs,
@@ -93,7 +94,7 @@ def check_env(
         env = gym.make(env_id, **make_kwargs(kwargs, mode, method))
     except (ValueError, TypeError, OSError) as exc:
         message = str(exc).split(" was raised from the environment creator")[0]
-        which = f" with assistance_method {method!r}" if method else ""
+        which = f" with assistance_method {method!r}" if method not in ("", DEFAULT_METHOD) else ""
         raise ValueError(
             f"{env_id}{which} rejects the env kwargs {format_env_kwargs(kwargs)}: "
             + " ".join(message.split())

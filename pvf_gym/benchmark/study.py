@@ -47,7 +47,7 @@ from typing import Any
 
 import numpy as np
 
-from pvf_gym.benchmark.design import check_choices, episode_seed, format_env_kwargs
+from pvf_gym.benchmark.design import DEFAULT_METHOD, check_choices, episode_seed, format_env_kwargs
 from pvf_gym.benchmark.episode import EpisodeLog
 from pvf_gym.control import ASSISTANCE_MODES
 from pvf_gym.files import write_json_atomic
@@ -92,9 +92,13 @@ class Trial:
     practice: bool
 
     @property
-    def key(self) -> tuple[str, str, str, int]:
-        """(user, task, mode, episode), the row key of ``episodes.csv``."""
-        return (self.participant, self.task, self.mode, self.episode)
+    def key(self) -> tuple[str, str, str, int, str]:
+        """(user, task, mode, episode, method), the row key of ``episodes.csv``.
+
+        A study runs the env's default method, the paper's, in "multi" (and none elsewhere).
+        """
+        method = DEFAULT_METHOD if self.mode == "multi" else ""
+        return (self.participant, self.task, self.mode, self.episode, method)
 
 
 def participant_plan(
