@@ -173,7 +173,7 @@ def test_leaderboard_rows_against_hand_means() -> None:
     assert paper["wrong_guide_s"] == 5.0 and paper["n"] == 2
     assert table[1]["scenes"]["pvf_gym/Fork-v0"]["wrong_guide_s"] is None
     text = leaderboard_markdown({"pvf_gym/Fork-v0": rows}, ["escape", "paper"], "pvf x")
-    assert "| multi: paper | 50 | 6.00 | 1.50 | 0.50 | 4.00 | 5.00 |" in text
+    assert "| multi: paper | 50 | 6.00 | 1.50 | 0.50 | 4.00 | 5.00 | 2 |" in text
     assert "| none (gravity compensation) | 0 | 10.00 |" in text and "`pvf x`" in text
 
 
@@ -217,7 +217,8 @@ def test_two_scenes_one_leaderboard_and_resume(
         assert {(r["mode"], r["method"]) for r in rows} == {("none", ""), ("multi", "paper")}
         assert (out / folder / "table.md").is_file() and (out / folder / "figure.png").is_file()
     board = (out / "leaderboard.md").read_text()
-    assert "pvf_gym/Fork-v0: trapped_s" in board and "pvf_gym/Cupboard-v0: success [%]" in board
+    assert board.index("## pvf_gym/Cupboard-v0") < board.index("## pvf_gym/Fork-v0")
+    assert board.count("| multi: paper |") == 2 and board.count("| none (gravity") == 2
     capsys.readouterr()
     assert main(flags) == 0
     assert "0 episodes run" in capsys.readouterr().out

@@ -81,34 +81,30 @@ def leaderboard_markdown(
     methods: Sequence[str] | None = None,
     command: str | None = None,
 ) -> str:
-    """The leaderboard as markdown: one row per method (and reference), columns per scene."""
+    """The leaderboard as markdown: per scene, one row per method (and reference).
+
+    A table per scene rather than six columns per scene side by side: four scenes would
+    make 25 columns, which no terminal or page shows whole.
+    """
     table = leaderboard_table(scenes, methods)
-    header = ["assistance"] + [
-        f"{scene}: {label}" if len(scenes) > 1 else label
-        for scene in scenes
-        for _, label, _, _ in COLUMNS
-    ]
-    lines = ["# Leaderboard: assistance methods", ""]
-    if len(scenes) == 1:
-        lines += [f"Scene: `{next(iter(scenes))}`.", ""]
-    lines += [
+    header = ["assistance", *(label for _, label, _, _ in COLUMNS), "episodes"]
+    lines = [
+        "# Leaderboard: assistance methods",
+        "",
         "Means over every task, user and episode of the scene. `trapped_s`: time pushing "
         "over 10 N with the wrist below 2 cm/s and the object not at its place; "
         "`wrong_guide_s`: time another guide than the intended one holds the largest "
         'applied weight, above 0.5. "none" and "single" are the references; each '
         'method runs in "multi" on the same users, tasks and seeds.',
-        "",
-        "| " + " | ".join(header) + " |",
-        "|" + "---|" * len(header),
     ]
-    for entry in table:
-        cells = [REFERENCES.get(entry["arm"], entry["arm"])]
-        for scene in scenes:
+    for scene in scenes:
+        lines += ["", f"## {scene}", "", "| " + " | ".join(header) + " |",
+                  "|" + "---|" * len(header)]  # fmt: skip
+        for entry in table:
             values = entry["scenes"][scene]
+            cells = [REFERENCES.get(entry["arm"], entry["arm"])]
             cells += [_fmt(values[m], scale, form) for m, _, scale, form in COLUMNS]
-        lines.append("| " + " | ".join(cells) + " |")
-    counts = {scene: {e["arm"]: e["scenes"][scene]["n"] for e in table} for scene in scenes}
-    lines += ["", f"Episodes per row and scene: {counts}."]
+            lines.append("| " + " | ".join([*cells, str(values["n"])]) + " |")
     if command:
         lines += ["", f"Made by `{command}`."]
     return "\n".join(lines) + "\n"
