@@ -122,6 +122,8 @@ def run_episode(
         total += float(reward)
         rows.append(info)
     places = {t: place_of(unwrapped, t) for t in dict.fromkeys(intents)}
+    targets = np.array([places[i] for i in intents])
+    objects = np.array([r["object_position"] for r in rows])
     return EpisodeLog(
         task=str(rows[0]["task"]),
         dt=dt,
@@ -137,12 +139,7 @@ def run_episode(
         physics_error=bool(rows[-1]["physics_error"]),
         returns=total,
         weights=np.array([r["guide_weights"] for r in rows]),
-        object_distances=np.array(
-            [
-                np.linalg.norm(r["object_position"] - places[i])
-                for r, i in zip(rows, intents, strict=True)
-            ]
-        ),
+        object_distances=np.linalg.norm(objects - targets, axis=1),
         place_tolerance=float(unwrapped.success_tolerance),
         intents=intents,
         method=method_name(unwrapped),
