@@ -259,3 +259,30 @@ def test_sweep_of_a_method_parameter(tmp_path: Path, capsys: pytest.CaptureFixtu
         main([*flags[:4], "paper,escape", *flags[5:]])
     assert exit_info.value.code == 2
     assert "one --methods method" in capsys.readouterr().err
+
+
+def test_a_method_factory_beside_the_user_that_raises_is_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--methods my_method:make`` imports from the current folder; its error is one line."""
+    (tmp_path / "my_method_19s.py").write_text("def make(**kw):\n    raise RuntimeError('boom')\n")
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.setattr(
+        "sys.path", [p for p in __import__("sys").path if p not in ("", str(tmp_path))]
+    )
+    with pytest.raises(SystemExit) as exit_info:
+        main(
+            [
+                "benchmark",
+                "--out",
+                "run",
+                "--operators",
+                "population",
+                "--methods",
+                "my_method_19s:make",
+            ]
+        )
+    err = capsys.readouterr().err.strip()
+    assert exit_info.value.code == 2 and len(err.splitlines()) == 1
+    assert "'my_method_19s:make' failed: RuntimeError: boom" in err, err
+    assert not (tmp_path / "run").exists()

@@ -201,8 +201,14 @@ def available_methods() -> tuple[str, ...]:
 
 
 def check_methods(methods: tuple[str, ...]) -> tuple[str, ...]:
-    """``methods`` if each is a registered name or ``MODULE:FACTORY``; else a ValueError."""
+    """``methods`` if each is a registered name or ``MODULE:FACTORY``; else a ValueError.
+
+    A ``MODULE:FACTORY`` is imported (by the env) with the current folder on ``sys.path``,
+    as an operator factory is (:func:`add_cwd_to_path`).
+    """
     valid = available_methods()
+    if any(":" in m for m in methods):
+        add_cwd_to_path()
     if not methods:
         raise ValueError(f"no --methods given; valid: {', '.join(valid)} or MODULE:FACTORY")
     bad = [m for m in methods if m not in valid and ":" not in m]
