@@ -4,6 +4,7 @@ the controller tick of every method against the reference tick, and the registry
 from __future__ import annotations
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -34,16 +35,27 @@ def test_paper_is_the_softmax_of_eq_22() -> None:
 
 
 def test_hard_holds_its_guide_until_another_beats_it_by_the_margin() -> None:
-    params, state = hard.pack({"margin": 0.2}, np.ones(2)), np.zeros(1)
+    params, state = hard.pack({"margin": 0.2, "switch_time": 0.0}, np.ones(2)), np.zeros(3)
     held = []
     for p, fresh in [([0.55, 0.45], True), ([0.45, 0.55], False), ([0.42, 0.58], False),
                      ([0.30, 0.70], False), ([0.55, 0.45], False), ([0.65, 0.35], False)]:  # fmt: skip
-        q, w = hard.reference(_maha_for(p), params, state, fresh)
+        q, w = hard.reference(_maha_for(p), params, state, fresh, DT)
         assert q == pytest.approx(p, rel=1e-12) and w.sum() == 1.0
         held.append(int(np.argmax(w)))
     # 0.55 < 0.45 + 0.2 and 0.58 < 0.42 + 0.2 hold guide 0; 0.70 > 0.50 switches; back at
     # 0.55 vs 0.45 + 0.2 it stays on 1; 0.65 > 0.35 + 0.2 switches back.
     assert held == [0, 0, 0, 1, 1, 0]
+
+
+def test_hard_cross_fades_to_the_new_guide_over_its_switch_time() -> None:
+    params, state = hard.pack({"margin": 0.2, "switch_time": 0.01}, np.ones(2)), np.zeros(3)
+    _, w = hard.reference(_maha_for([0.9, 0.1]), params, state, True, DT)
+    np.testing.assert_array_equal(w, [1.0, 0.0])  # a reset takes the one-hot at once
+    _, w = hard.reference(_maha_for([0.1, 0.9]), params, state, False, DT)
+    assert w == pytest.approx([0.8, 0.2], rel=1e-12)  # dt/τ = 0.2 of the way
+    _, w = hard.reference(_maha_for([0.1, 0.9]), params, state, False, DT)
+    assert w == pytest.approx([0.64, 0.36], rel=1e-12)
+    assert state[0] == 1.0
 
 
 def test_confidence_scales_p_by_one_minus_normalised_entropy() -> None:
@@ -194,7 +206,7 @@ def test_single_and_none_ignore_the_method_weights(mode: str) -> None:
 
 
 def test_escape_removal_is_paid_from_the_tank_and_stops_when_it_is_empty() -> None:
-    # Two rails crossing at the wrist, the wrist moving along rail 0 away from both carts.
+    # The wrist moves along rail 0, near its cart, the active guide.
     def run(tank: float) -> ParallelGuideController:
         ctrl = ParallelGuideController(2, np.full(7, 1e6), DT, method="escape",
                                        tank=TankConfig(True, 0.05, 2.0, 1.0))  # fmt: skip
@@ -202,14 +214,23 @@ def test_escape_removal_is_paid_from_the_tank_and_stops_when_it_is_empty() -> No
         J = np.zeros((6, 7))
         J[:3, :3] = np.eye(3)
         qd = np.array([0.3, 0.1, 0.0, 0, 0, 0, 0])
-        means = np.array([[0.0, 0.02, 0.0], [0.03, 0.0, 0.01]])
-        jac = np.array([[1.0, 0.0, 0.0], [0.7, 0.7, 0.0]])
+        # Cart 1 trails the wrist along rail 0 and cannot follow (its rail is vertical): its
+        # pull along rail 0 brakes the wrist, and removing it injects energy.
+        means = np.array([[0.0, 0.02, 0.0], [-0.03, 0.0, 0.01]])
+        jac = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
         cov = np.stack([np.eye(3) * 1e-3] * 2)
         for t in range(30):
-            if t == 1:
+            if t == 29:
                 ctrl.state.tank[0] = tank
+            before = float(ctrl.state.tank[0])
             ctrl.tick(np.zeros(3), np.eye(3), J[:3], J[3:], np.eye(7), np.zeros(7), np.zeros(7),
                       np.zeros(7), qd, means, jac, cov)  # fmt: skip
+            # The tank's budget of the tick: minus the weight change and the removal's work,
+            # plus the dampers' dissipation, capped.
+            e = ctrl.outputs.energy
+            budget = before - e[ifc.E_WEIGHTS] - e[ifc.E_REMOVAL] + DT * e[ifc.E_DISSIPATION]
+            if t > 0:
+                assert ctrl.tank_energy == pytest.approx(min(budget, 2.0), rel=1e-12)
         return ctrl
 
     full = run(2.0)
@@ -217,9 +238,9 @@ def test_escape_removal_is_paid_from_the_tank_and_stops_when_it_is_empty() -> No
     power = float(f_rem @ full.wrist_velocity)
     assert np.linalg.norm(f_rem) > 0.01
     assert full.outputs.energy[ifc.E_REMOVAL] == pytest.approx(DT * power, rel=1e-12)
-    empty = run(0.05)  # at the floor: the removal is scaled to nothing if it would cost
-    if power > 0:
-        assert np.linalg.norm(empty.removal_force) < 1e-9
+    assert power > 0.0  # this motion makes the removal inject energy
+    empty = run(0.05)  # at the floor at the last tick: the tank cannot pay, no removal force
+    assert np.linalg.norm(empty.removal_force) < 1e-9
 
 
 # --------------------------------------------------------------- registry and errors
@@ -227,7 +248,7 @@ def test_available_lists_the_builtins_and_defaults_are_copies() -> None:
     assert assist.available()[:5] == METHODS
     d = assist.defaults("hard")
     d["margin"] = 0.9
-    assert assist.defaults("hard") == {"margin": 0.2}
+    assert assist.defaults("hard") == {"margin": 0.2, "switch_time": 0.05}
     assert assist.resolve("escape", {"rate": 5.0}).params == {"escape_factor": 20.0, "rate": 5.0}
 
 
@@ -247,6 +268,7 @@ class Broken:
         ("hard", {"margin": 1.5}, r"margin=1.5 must lie in \[0, 1\)"),
         ("blend", {"arbitration": "bold"}, r"arbitration='bold'; valid: timid, aggressive"),
         ("escape", {"rate": -1.0}, r"rate=-1.0 must be a finite number > 0"),
+        ("escape", {"rate": "fast"}, r"assistance_params of method 'escape': could not convert"),
         ("tests.test_assist:Broken", None, r"'tests.test_assist:Broken' failed: RuntimeError: no calibration file found"),
         ("no_such_module_xyz:make", None, r"'no_such_module_xyz:make': cannot import it"),
         ("math:pi", None, r"'math:pi' failed: TypeError"),
@@ -257,3 +279,22 @@ def test_bad_method_or_parameter_is_one_valueerror_line(method: str, params: dic
     with pytest.raises(ValueError, match=match) as err:
         assist.resolve(method, params)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.parametrize(
+    ("argv", "match"),
+    [(["--method", "nope"], "unknown assistance_method 'nope'; valid: paper"),
+     (["--method", "hard", "--method-param", "margn=0.1"], r"unknown assistance_params \['margn'\]"),
+     (["--method", "tests.test_assist:Broken"], "failed: RuntimeError: no calibration file found")],
+)  # fmt: skip
+def test_pvf_stability_refuses_a_bad_method_in_one_line(
+    argv: list[str], match: str, capsys: pytest.CaptureFixture[str], tmp_path: object
+) -> None:
+    from pvf_gym.cli import main
+
+    with pytest.raises(SystemExit) as done:
+        main(["stability", *argv, "--out", str(tmp_path), "--trials", "1"])
+    assert done.value.code == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and err.startswith("pvf stability: ")
+    assert re.search(match, err)
