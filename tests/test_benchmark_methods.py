@@ -286,3 +286,21 @@ def test_a_method_factory_beside_the_user_that_raises_is_one_line(
     assert exit_info.value.code == 2 and len(err.splitlines()) == 1
     assert "'my_method_19s:make' failed: RuntimeError: boom" in err, err
     assert not (tmp_path / "run").exists()
+
+
+def test_wilcoxon_equals_scipy_with_ties_zeros_and_without() -> None:
+    """The vectorised sign-flip test gives scipy's statistic and p-value, bit for bit."""
+    from pvf_gym.benchmark.stats import wilcoxon_zsplit
+
+    rng = np.random.default_rng(0)
+    checked = 0
+    for n in (*range(2, 11), 14):
+        for trial in range(8):
+            tied = rng.choice([-2.0, -1.0, -0.5, 0.0, 0.5, 1.0, 3.0], n)
+            d = tied if trial % 2 else rng.normal(size=n)
+            if np.all(d == 0.0):
+                continue
+            ref = sps.wilcoxon(d, zero_method="zsplit")
+            assert wilcoxon_zsplit(d) == (float(ref.statistic), float(ref.pvalue)), d
+            checked += 1
+    assert checked > 70

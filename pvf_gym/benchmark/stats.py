@@ -124,9 +124,41 @@ def paired_test(a: np.ndarray, b: np.ndarray, binary: bool) -> dict[str, Any]:
     if np.all(d == 0.0):
         return {"test": "Wilcoxon signed-rank", "statistic": 0.0, "p_value": 1.0,
                 "note": "all paired differences are zero", "effect_size": {"rank_biserial": 0.0}}  # fmt: skip
-    res = sps.wilcoxon(b, a, zero_method="zsplit")
-    return {"test": "Wilcoxon signed-rank", "statistic": float(res.statistic), "p_value": float(res.pvalue),
+    statistic, p = wilcoxon_zsplit(d)
+    return {"test": "Wilcoxon signed-rank", "statistic": statistic, "p_value": p,
             "effect_size": {"rank_biserial": rank_biserial(d)}}  # fmt: skip
+
+
+PERMUTATION_MAX_N = 13
+"""Up to this many pairs with ties or zeros, scipy's Wilcoxon is an exact sign-flip test."""
+
+
+def wilcoxon_zsplit(d: np.ndarray) -> tuple[float, float]:
+    """(min(R+, R−), two-sided p) of ``scipy.stats.wilcoxon(d, zero_method="zsplit")``.
+
+    The same numbers as scipy (``tests/test_benchmark_methods.py`` holds them equal), but
+    where scipy runs its exact permutation test (n <= 13 with ties or zeros: all 2^n sign
+    flips), its statistic is called once per flip from Python, about a second for n = 12;
+    a run comparing five methods makes hundreds of such tests, and the report took 13
+    minutes per scene. Here the 2^n flips are one array operation. Zeros keep their ranks
+    and add half of them to each side (zsplit); flipping a zero changes nothing. The
+    p-value counts the flips at least as extreme on either side, with scipy's tolerance.
+    """
+    n = d.size
+    ranks = sps.rankdata(np.abs(d))
+    zero_half = float(ranks[d == 0].sum()) / 2.0
+    r_plus = float(ranks[d > 0].sum()) + zero_half
+    r_minus = float(ranks[d < 0].sum()) + zero_half
+    tied = bool(np.any(d == 0)) or np.unique(np.abs(d)).size < n
+    if n > PERMUTATION_MAX_N or not tied:
+        res = sps.wilcoxon(d, zero_method="zsplit")
+        return float(res.statistic), float(res.pvalue)
+    flips = 1 - 2 * ((np.arange(2**n)[:, None] >> np.arange(n)) & 1)
+    null = ((flips * d > 0) * ranks).sum(axis=1) + zero_half
+    gamma = abs(np.finfo(np.float64).eps * 100 * r_plus)
+    less = np.count_nonzero(null <= r_plus + gamma) / null.size
+    greater = np.count_nonzero(null >= r_plus - gamma) / null.size
+    return min(r_plus, r_minus), float(min(1.0, 2.0 * min(less, greater)))
 
 
 def holm(p_values: Sequence[float]) -> list[float]:
