@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
 from pvf_gym.benchmark.outputs import write_outputs  # noqa: E402
-from pvf_gym.benchmark.report import PAPER_FIG4, _plot_row, paper_tasks  # noqa: E402
+from pvf_gym.benchmark.report import PANELS, PAPER_FIG4, _plot_row, paper_tasks  # noqa: E402
 from pvf_gym.control import ASSISTANCE_MODES  # noqa: E402
 from pvf_gym.paths import asset_path  # noqa: E402
 
@@ -50,7 +50,7 @@ def test_another_env_id_gets_no_paper_values() -> None:
 
 def _summary(tasks: list[str]) -> dict[str, Any]:
     cell = {"mean": 1.0, "std": 0.1, "n": 2}
-    keys = ("time_s", "tracking_error_cm", "collided", "effort_Ns")
+    keys = [key for key, _, _ in PANELS]
     return {"groups": {t: {m: dict.fromkeys(keys, cell) for m in ASSISTANCE_MODES} for t in tasks}}
 
 
@@ -66,7 +66,7 @@ def _diamonds(axes: Any) -> dict[int, list[tuple[float, float]]]:
 
 def test_diamonds_sit_at_the_mapped_tasks_with_the_papers_values() -> None:
     tasks = ["upper", "lower"]
-    fig, axes = plt.subplots(1, 4)
+    fig, axes = plt.subplots(1, len(PANELS))
     _plot_row(axes, _summary(tasks)["groups"], SHIPPED)
     found = _diamonds(axes)
     assert sorted(found) == [0, 1]  # time and tracking error only
@@ -84,7 +84,7 @@ def test_diamonds_sit_at_the_mapped_tasks_with_the_papers_values() -> None:
 
 @pytest.mark.parametrize("paper", [{}, None])
 def test_without_a_mapping_no_diamond_and_no_paper_in_the_legend(paper: Any) -> None:
-    fig, axes = plt.subplots(1, 4)
+    fig, axes = plt.subplots(1, len(PANELS))
     _plot_row(axes, _summary(["high", "left", "low"])["groups"], paper or {})
     assert _diamonds(axes) == {}
     labels = [t.get_text() for t in axes[0].legend().get_texts()]
