@@ -1,0 +1,164 @@
+"""What a person sees of a scene: its obstacles as boxes, and where each compartment opens.
+
+A person planning a reach knows the furniture, not the guides. This module reads that
+knowledge from any scene that meets :data:`pvf_gym.scene.SCENE_CONTRACT`: every geom the
+robot can touch (``conaffinity != 0``) becomes an oriented box (its own box, or the
+bounding box MuJoCo computes for any other shape), the held object's offset from the wrist
+comes from the ``home`` keyframe, and the direction in which a goal can be entered is found
+by casting rays from the object's placement point. Nothing here is specific to the shipped
+cupboard: the three-shelf scene, the 6-DoF arm's scene and a user's own scene work alike.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+from numpy.typing import NDArray
+
+FloatArray = NDArray[np.float64]
+
+WRIST_CLEARANCE = 0.05
+"""Half-width kept free around the wrist's path (the gripper's palm is 11 cm wide), m."""
+OBJECT_CLEARANCE = 0.04
+"""Half-width kept free around the held object's path (a 7 cm box plus 5 mm), m."""
+RAY_LENGTH = 0.6
+"""How far a direction must be free, from a placement point, to count as the opening, m."""
+RAY_DIRECTIONS = 200
+"""Directions sampled on the sphere (a Fibonacci lattice) to find an opening."""
+EXIT_MARGIN = 0.03
+"""How far beyond the obstacles' bounding box an approach point lies, m."""
+
+
+def fibonacci_sphere(n: int) -> FloatArray:
+    """``n`` nearly uniform unit vectors (the Fibonacci lattice), (n, 3)."""
+    i = np.arange(n) + 0.5
+    z = 1.0 - 2.0 * i / n
+    r = np.sqrt(1.0 - z * z)
+    phi = np.pi * (1.0 + 5.0**0.5) * i
+    return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
+
+
+def segment_hits_boxes(
+    a: FloatArray, b: FloatArray, centers: FloatArray, rotations: FloatArray, halves: FloatArray
+) -> bool:
+    """Whether the segment a→b meets any of the oriented boxes (slab test, all boxes at once).
+
+    ``centers`` (B, 3), ``rotations`` (B, 3, 3) box-to-world, ``halves`` (B, 3) half sizes.
+    """
+    if len(centers) == 0:
+        return False
+    la = np.einsum("bji,bj->bi", rotations, a - centers)
+    lb = np.einsum("bji,bj->bi", rotations, b - centers)
+    d = lb - la
+    small = np.abs(d) < 1e-12
+    safe = np.where(small, 1.0, d)
+    t1 = (-halves - la) / safe
+    t2 = (halves - la) / safe
+    lo = np.where(small, -np.inf, np.minimum(t1, t2))
+    hi = np.where(small, np.inf, np.maximum(t1, t2))
+    outside = small & (np.abs(la) > halves)
+    t_in = lo.max(axis=1)
+    t_out = hi.min(axis=1)
+    hit = (t_in <= t_out) & (t_out >= 0.0) & (t_in <= 1.0) & ~outside.any(axis=1)
+    return bool(hit.any())
+
+
+@dataclass(frozen=True)
+class SceneMap:
+    """The obstacles of a scene and the held object's offset from the wrist.
+
+    Attributes:
+        centers, rotations, halves: the obstacles as oriented boxes, (B, 3), (B, 3, 3), (B, 3).
+        offset: object centre minus wrist at the home pose, m (the held orientation keeps it).
+        lower, upper: corners of the box around all obstacles, m.
+    """
+
+    centers: FloatArray
+    rotations: FloatArray
+    halves: FloatArray
+    offset: FloatArray
+    lower: FloatArray
+    upper: FloatArray
+
+    @classmethod
+    def from_scene(cls, scene: object) -> SceneMap:
+        """Read a :class:`pvf_gym.scene.CupboardScene` (the env's ``unwrapped.scene``)."""
+        model: mujoco.MjModel = scene.model  # type: ignore[attr-defined]
+        data = mujoco.MjData(model)
+        data.qpos[scene.qpos_ids] = scene.home_qpos  # type: ignore[attr-defined]
+        mujoco.mj_kinematics(model, data)
+        centers, rotations, halves = [], [], []
+        for g in scene.cupboard_geom_ids:  # type: ignore[attr-defined]
+            if model.geom_type[g] == mujoco.mjtGeom.mjGEOM_PLANE:
+                continue
+            rot = data.geom_xmat[g].reshape(3, 3).copy()
+            aabb = model.geom_aabb[g]
+            centers.append(data.geom_xpos[g] + rot @ aabb[:3])
+            rotations.append(rot)
+            halves.append(aabb[3:].copy())
+        c = np.array(centers).reshape(-1, 3)
+        r = np.array(rotations).reshape(-1, 3, 3)
+        h = np.array(halves).reshape(-1, 3)
+        corners = np.abs(r) @ h[:, :, None] if len(c) else np.zeros((0, 3, 1))
+        reach = corners[:, :, 0]
+        lower = (c - reach).min(axis=0) if len(c) else np.zeros(3)
+        upper = (c + reach).max(axis=0) if len(c) else np.zeros(3)
+        wrist = data.site_xpos[scene.wrist_site_id].copy()  # type: ignore[attr-defined]
+        obj = data.site_xpos[scene.object_site_id].copy()  # type: ignore[attr-defined]
+        return cls(c, r, h, obj - wrist, lower, upper)
+
+    def _hits(self, a: FloatArray, b: FloatArray, margin: float) -> bool:
+        return segment_hits_boxes(a, b, self.centers, self.rotations, self.halves + margin)
+
+    def clear(self, a: FloatArray, b: FloatArray) -> bool:
+        """Whether the wrist can move a→b in a straight line with the object clear of everything."""
+        return not (
+            self._hits(a, b, WRIST_CLEARANCE)
+            or self._hits(a + self.offset, b + self.offset, OBJECT_CLEARANCE)
+        )
+
+    def route_clear(self, points: FloatArray) -> bool:
+        """Whether every segment of a polyline of wrist positions is :meth:`clear`."""
+        return all(self.clear(points[i], points[i + 1]) for i in range(len(points) - 1))
+
+    def inside(self, wrist: FloatArray) -> bool:
+        """Whether the held object is within the box around the obstacles (in a compartment)."""
+        p = wrist + self.offset
+        return bool(np.all(p > self.lower - EXIT_MARGIN) and np.all(p < self.upper + EXIT_MARGIN))
+
+    def opening(self, wrist: FloatArray) -> FloatArray | None:
+        """The unit direction out of the compartment the object is in, or None if all is shut.
+
+        The mean of the directions in which a ray from the object's centre runs
+        :data:`RAY_LENGTH` without meeting an obstacle.
+        """
+        p = wrist + self.offset
+        free = [
+            d
+            for d in fibonacci_sphere(RAY_DIRECTIONS)
+            if not self._hits(p, p + RAY_LENGTH * d, 0.0)
+        ]
+        if not free:
+            return None
+        mean = np.mean(free, axis=0)
+        norm = float(np.linalg.norm(mean))
+        return None if norm < 1e-9 else mean / norm
+
+    def exit_point(self, wrist: FloatArray) -> FloatArray:
+        """Where the wrist is once it has drawn the object straight out of its compartment.
+
+        ``wrist`` itself if the object is not within the obstacles' box; else the wrist
+        moved along :meth:`opening` until the object is :data:`EXIT_MARGIN` beyond that box.
+        """
+        if not self.inside(wrist):
+            return wrist.copy()
+        out = self.opening(wrist)
+        if out is None:
+            return wrist.copy()
+        for step in np.arange(0.01, 1.0, 0.01):
+            candidate = wrist + step * out
+            if not self.inside(candidate):
+                return candidate
+        return wrist + out
