@@ -3,9 +3,13 @@
 An operator has ``reset(seed=None)`` and ``__call__(obs, info) -> action``, where
 ``info`` is the dict the env returned with ``obs`` (after ``reset``, its info).
 
-* :func:`make_population`: scripted human-like users (:mod:`agents.human`), each with a
+* :func:`make_person`, :func:`make_people`: people (:mod:`agents.person`) who hold a route
+  of their own with their arm's impedance, rely on the guide by a reliance r and may change
+  their mind; :func:`population_member` is the benchmark's default population of them;
+* :func:`make_population`: the older scripted users (:mod:`agents.human`), each with a
   planning style (:data:`STYLES`), drawn from the calibrated ``assets/population.json``
   (:func:`load_population_spec`; :func:`draw_population` draws from any spec);
+  :func:`scripted_member` names one of them (``pvf benchmark --operators scripted``);
 * :func:`make_naive`, :func:`make_mind_changer`: the two special users;
 * :class:`StraightPushOperator`: the simplest push, used by ``pvf demo``;
 * :class:`RouteTeacher`: pure pursuit along a task's guide path, the teacher the trained
@@ -26,9 +30,17 @@ from agents.human import (
     make_mind_changer,
     make_naive,
     make_population,
+)
+from agents.human import population_member as scripted_member
+from agents.limits import HumanLimits, Limits
+from agents.person import (
+    RANGES,
+    Person,
+    PersonParams,
+    make_people,
+    make_person,
     population_member,
 )
-from agents.limits import HumanLimits, Limits
 from agents.route import RouteTeacher
 from agents.straight import StraightPushOperator
 from agents.trained import available, load
@@ -52,4 +64,10 @@ __all__ = [
     "make_naive",
     "make_population",
     "population_member",
+    "scripted_member",
+    "RANGES",
+    "Person",
+    "PersonParams",
+    "make_people",
+    "make_person",
 ]

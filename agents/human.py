@@ -355,8 +355,8 @@ class ScriptedHuman:
             mind-changer serves both tasks. A ``"mind_changer"`` style defaults to the
             default cupboard's goals.
         switch_fraction: see ``first_goal``; default ``params.switch_fraction``.
-        dt: operator period, s (the env's ``dt``).
-        max_force: the env's ``max_force``, N per unit action.
+        dt: operator period, s (the env's ``dt``; :meth:`bind` sets the env's own).
+        max_force: the env's ``max_force``, N per unit action (:meth:`bind` sets the env's own).
         name: a label for tables.
     """
 
@@ -378,7 +378,8 @@ class ScriptedHuman:
         fraction = self.params.switch_fraction if switch_fraction is None else switch_fraction
         if not 0.0 < fraction < 1.0:
             raise ValueError(f"switch_fraction={fraction!r} must be in (0, 1)")
-        if first_goal is None and self.params.style == "mind_changer":
+        self._goals_from_env = first_goal is None and self.params.style == "mind_changer"
+        if self._goals_from_env:
             first_goal = _cupboard_goals()
         self.route = route
         self.first_goal = None if first_goal is None else np.asarray(first_goal, dtype=np.float64)
@@ -390,6 +391,14 @@ class ScriptedHuman:
 
     def __repr__(self) -> str:
         return f"ScriptedHuman(name={self.name!r}, route={self.route!r}, params={self.params})"
+
+    def bind(self, env: Any) -> None:
+        """Learn the env's ``max_force`` and ``dt`` (the benchmark calls this before reset)."""
+        base = env.unwrapped
+        self.max_force = float(base.max_force)
+        self.dt = float(base.dt)
+        if self._goals_from_env:
+            self.first_goal = np.array([base.task_goal(t) for t in base.tasks], dtype=np.float64)
 
     @property
     def style(self) -> str:
@@ -570,8 +579,9 @@ def make_mind_changer(
 ) -> ScriptedHuman:
     """A user who heads for ``first_goal`` and then switches to the observed goal.
 
-    With ``first_goal=None`` the person knows the cupboard's two goals and first heads
-    for the one the episode's task does not ask for.
+    With ``first_goal=None`` the person knows the env's goals (from :meth:`ScriptedHuman.bind`;
+    the default cupboard's before it) and first heads for the one farthest from the
+    episode's goal.
 
     The default switch is decided 5 % into the first plan and acted on after the
     reaction delay, about 0.4 s after the start, while the wrist is still near the
@@ -583,11 +593,15 @@ def make_mind_changer(
     0.12 fails; with the wider spline tubes (3 cm) the limit is 0.15-0.20. That is a
     property of the parallel scheme with narrow tubes, reported rather than tuned away.
     """
-    if first_goal is None:
-        first_goal = _cupboard_goals()
-    return ScriptedHuman(
-        params, first_goal=first_goal, switch_fraction=switch_fraction, name="mind_changer"
+    from_env = first_goal is None
+    operator = ScriptedHuman(
+        params,
+        first_goal=_cupboard_goals() if from_env else first_goal,
+        switch_fraction=switch_fraction,
+        name="mind_changer",
     )
+    operator._goals_from_env = from_env
+    return operator
 
 
 def population_member(index: int, n: int = 4, seed: int = 0) -> ScriptedHuman:

@@ -478,3 +478,83 @@ def make_person(
     if env is not None:
         person.bind(env)
     return person
+
+
+POPULATION_FILE = "population.json"
+"""The shipped file whose ``"people"`` section holds the calibrated draw ranges."""
+
+
+def check_ranges(ranges: Mapping[str, Any], where: str) -> dict[str, Range]:
+    """Draw ranges as ``{name: (low, high)}``, each inside its :data:`RANGES` entry.
+
+    A ``ValueError`` naming ``where``, the parameter and its valid range otherwise.
+    """
+    out: dict[str, Range] = {}
+    for name, value in ranges.items():
+        if name not in RANGES:
+            raise ValueError(
+                f"{where}: unknown person parameter {name!r}; valid: {', '.join(RANGES)}"
+            )
+        lo, hi = RANGES[name]
+        if not (isinstance(value, list | tuple) and len(value) == 2):
+            raise ValueError(f"{where}: range of {name!r} must be [low, high], got {value!r}")
+        a, b = float(value[0]), float(value[1])
+        if not (math.isfinite(a) and math.isfinite(b) and lo <= a <= b <= hi):
+            raise ValueError(
+                f"{where}: range of {name!r} is {[a, b]}; it must lie in [{lo:g}, {hi:g}] "
+                "with low <= high"
+            )
+        out[name] = (a, b)
+    return out
+
+
+def default_ranges() -> dict[str, Range]:
+    """The draw ranges of the shipped population: :data:`DRAW_RANGES` with the calibrated ones.
+
+    Read from the ``"people"`` section of ``assets/population.json`` (written by
+    ``scripts/calibrate_population.py``); the built-in ranges where it has none.
+    """
+    import json
+
+    from pvf_gym.paths import asset_path
+
+    try:
+        path = asset_path(POPULATION_FILE)
+    except FileNotFoundError:
+        return dict(DRAW_RANGES)
+    try:
+        people = json.loads(path.read_text(encoding="utf-8")).get("people", {})
+        fitted = check_ranges(dict(people.get("ranges", {})), str(path))
+    except (OSError, AttributeError, TypeError, ValueError) as exc:
+        raise ValueError(f"bad population file {path}: {exc}") from exc
+    return {**DRAW_RANGES, **fitted}
+
+
+def make_people(n: int, seed: int = 0, ranges: Mapping[str, Range] | None = None) -> list[Person]:
+    """``n`` people ``user0 .. user{n-1}``, reproducible from ``seed``, from the shipped ranges.
+
+    Person i is ``make_person(seed=[seed, i])``-like: drawn from its own seed sequence, so
+    person i is the same whatever ``n``.
+    """
+    if n < 1:
+        raise ValueError(f"population size n={n} must be >= 1")
+    draw = default_ranges() if ranges is None else {**DRAW_RANGES, **ranges}
+    return [person_of_seed(np.random.SeedSequence([seed, i]), draw, f"user{i}") for i in range(n)]
+
+
+def person_of_seed(seed: np.random.SeedSequence, ranges: Mapping[str, Range], name: str) -> Person:
+    """One person of a population: parameters, then habit, from ``seed``."""
+    rng = np.random.default_rng(seed)
+    person_params = draw_params(rng, None, ranges)
+    return Person(person_params, habit=rng.normal(0.0, person_params.route_scatter, 3), name=name)
+
+
+def population_member(index: int, n: int = 4, seed: int = 0) -> Person:
+    """Person ``index`` of ``make_people(n, seed)``: the benchmark's ``--operators population``.
+
+    Workers rebuild operators from such import paths and arguments instead of receiving
+    live objects.
+    """
+    if not 0 <= index < n:
+        raise ValueError(f"user index {index} out of range for a population of {n}")
+    return person_of_seed(np.random.SeedSequence([seed, index]), default_ranges(), f"user{index}")

@@ -21,7 +21,8 @@ class StraightPushOperator:
     Args:
         stiffness: N/m of the operator's pull toward the goal.
         damping: N·s/m of the operator's braking.
-        max_force: the env's ``max_force`` in N, to turn newtons into actions.
+        max_force: the env's ``max_force`` in N, to turn newtons into actions (replaced by
+            the env's own when the benchmark calls :meth:`bind`).
         force_limit: largest force the operator applies, N.
     """
 
@@ -36,6 +37,10 @@ class StraightPushOperator:
         self.damping = damping
         self.max_force = max_force
         self.force_limit = force_limit
+
+    def bind(self, env: Any) -> None:
+        """Turn newtons into actions with ``env``'s ``max_force``."""
+        self.max_force = float(env.unwrapped.max_force)
 
     def reset(self, seed: int | None = None) -> None:
         """Nothing to reset: the push is deterministic."""

@@ -36,6 +36,7 @@ from numpy.typing import NDArray
 
 from agents.limits import Limits, LimitState
 from pvf_gym import files
+from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_FORCE
 from pvf_gym.paths import asset_path
 
 FORMAT_VERSION = 1
@@ -49,6 +50,39 @@ ACTION_SHAPE = (3,)
 # (one optimizer for the actor-critic) and SAC (actor, critic, entropy) apart.
 _ZIP_SIGNATURE = {"ppo": {"policy.optimizer.pth"}, "sac": {"actor.optimizer.pth"}}
 _REQUIRED_META = ("algo", "format_version", "command")
+
+
+def trained_max_force(metadata: dict[str, Any]) -> float:
+    """The ``max_force`` (N per unit action) a model was trained with, from its ``model.json``.
+
+    The limits record holds it; otherwise the training env's kwargs, else the env's default.
+    """
+    limits = metadata.get("limits") or {}
+    if "max_force" in limits:
+        return float(limits["max_force"])
+    env_kwargs = (metadata.get("config") or {}).get("env_kwargs") or {}
+    return float(env_kwargs.get("max_force", DEFAULT_MAX_FORCE))
+
+
+def to_training_units(obs: NDArray[np.float32], scale: float) -> NDArray[np.float32]:
+    """``obs`` with its felt force in the training env's units: times env / training max_force.
+
+    ``scale`` is 1 when the env is the one the model was trained in; the observation is then
+    returned unchanged (the same object), so nothing differs from an unbound operator.
+    """
+    if scale == 1.0:
+        return obs
+    out = np.array(obs, dtype=np.float32, copy=True)
+    out[OBS_FORCE] *= np.float32(scale)
+    return out
+
+
+def to_env_units(action: NDArray[np.float32], scale: float) -> NDArray[np.float32]:
+    """An action in the training env's units as one of the env driven: times training / env
+    max_force, clipped to the env's box (the force in newtons is kept where the box allows)."""
+    if scale == 1.0:
+        return action
+    return np.clip(np.asarray(action, dtype=np.float64) * scale, -1.0, 1.0).astype(np.float32)
 
 
 class Policy(Protocol):
@@ -87,6 +121,12 @@ class TrainedOperator:
         self.obs_mean = obs_mean
         self.obs_std = None if obs_var is None else np.sqrt(obs_var + epsilon)
         self.clip_obs = float(clip_obs)
+        self.train_max_force = trained_max_force(self.metadata)
+        self.env_max_force = self.train_max_force
+
+    def bind(self, env: Any) -> None:
+        """Act in ``env``'s force units: its ``max_force`` may differ from the training env's."""
+        self.env_max_force = float(env.unwrapped.max_force)
 
     @classmethod
     def from_files(
@@ -120,7 +160,8 @@ class TrainedOperator:
 
     def __call__(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         """The action for ``obs``; ``info`` is unused (the policy sees only the observation)."""
-        return self.predict(obs)
+        action = self.predict(to_training_units(obs, self.env_max_force / self.train_max_force))
+        return to_env_units(action, self.train_max_force / self.env_max_force)
 
     def __repr__(self) -> str:
         return f"TrainedOperator({self.name!r}, algo={self.metadata.get('algo')!r})"
@@ -142,7 +183,20 @@ class LimitedOperator:
         self.name = policy.name
         self.metadata = policy.metadata
         self.state = LimitState(limits, dt, max_force)
+        self.train_max_force = float(max_force)
+        self.env_max_force = float(max_force)
         self._fresh = True
+
+    def bind(self, env: Any) -> None:
+        """Act in ``env``: the limits at its ``dt``, the forces in its ``max_force`` units.
+
+        The policy keeps the units it was trained in: the felt force it sees and the force
+        it commands are converted, so the newtons it applies do not change with the env's
+        ``max_force`` (up to the env's box).
+        """
+        base = env.unwrapped
+        self.env_max_force = float(base.max_force)
+        self.state = LimitState(self.state.limits, float(base.dt), self.train_max_force)
 
     def reset(self, seed: int | None = None) -> None:
         """Forget the previous episode: the next call starts a new delay FIFO and force."""
@@ -150,12 +204,14 @@ class LimitedOperator:
 
     def __call__(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         """The limited force for the observation ``delay`` steps old."""
+        obs = to_training_units(obs, self.env_max_force / self.train_max_force)
         if self._fresh:
             seen = self.state.reset(obs)
             self._fresh = False
         else:
             seen = self.state.observe(obs)
-        return self.state.limit(self.policy.predict(seen))
+        action = self.state.limit(self.policy.predict(seen))
+        return to_env_units(action, self.train_max_force / self.env_max_force)
 
     def __repr__(self) -> str:
         return f"LimitedOperator({self.name!r}, limits={self.state.limits})"

@@ -68,6 +68,7 @@ from agents.trained import (
     write_json_atomic,
 )
 from pvf_gym.benchmark import run_episode
+from pvf_gym.benchmark.operator import bind_operator
 from pvf_gym.control import ASSISTANCE_MODES
 from pvf_gym.files import atomic_write
 
@@ -686,6 +687,7 @@ def curve_point(operator: Any, config: TrainConfig, episodes: int) -> dict[str, 
     point: dict[str, float] = {}
     for mode in config.modes:
         env = gym.make(pvf_gym.ENV_ID, assistance=mode, **physics)
+        bind_operator(operator, env)
         wins = [
             run_episode(env, operator, seed=EVAL_SEED_BASE // 2 + i, task=task).success
             for task in env.unwrapped.tasks
@@ -783,6 +785,7 @@ def evaluate(operator: Any, config: TrainConfig) -> dict[str, Any]:
     results: dict[str, Any] = {"seeds": seeds, "deterministic": True}
     for mode in config.final_eval_modes:
         env = gym.make(pvf_gym.ENV_ID, assistance=mode, **physics_kwargs)
+        bind_operator(operator, env)
         results[mode] = {}
         for task in env.unwrapped.tasks:
             logs = [run_episode(env, operator, seed=s, task=task) for s in seeds]

@@ -37,6 +37,7 @@ from pvf_gym import ENV_ID
 from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec
 from pvf_gym.benchmark.episode import run_episode
 from pvf_gym.benchmark.measures import episode_measures
+from pvf_gym.benchmark.operator import bind_operator
 from pvf_gym.benchmark.results import EpisodeKey
 
 BACKENDS = ("local", "ray")
@@ -76,7 +77,8 @@ class EpisodeWorker:
     """The state one worker keeps for its whole life: envs and operators, built once each.
 
     ``env_kwargs`` holds one dict per job; an env is keyed by (job, mode), an operator by
-    its name (operators reset with each episode's seed, so one per name serves every job).
+    (name, job): it is bound to its job's env (:func:`~.operator.bind_operator`, the env's
+    ``max_force``, ``dt`` and tasks, which the modes share) and resets with each episode's seed.
     ``search_path`` is the driver's current folder, put on ``sys.path`` so that a
     ``my_ops:make`` beside the user imports in a worker whose own folder is elsewhere
     (Ray starts its workers in a session folder).
@@ -94,7 +96,7 @@ class EpisodeWorker:
         self.specs = {s.name: s for s in operators}
         self.env_kwargs = [dict(k) for k in env_kwargs]
         self.envs: dict[tuple[int, str], Any] = {}
-        self.ops: dict[str, Any] = {}
+        self.ops: dict[tuple[str, int], Any] = {}
         self.ready_at = 0.0
 
     def warm_up(self, item: WorkItem) -> tuple[int, float]:
@@ -107,8 +109,7 @@ class EpisodeWorker:
         """
         if not self.ready_at:
             job, spec = item
-            self._env(job, spec.mode)
-            self._operator(spec.user)
+            self._operator(spec.user, job, spec.mode)
             self.ready_at = time.time()
         return os.getpid(), self.ready_at
 
@@ -119,18 +120,22 @@ class EpisodeWorker:
             self.envs[(job, mode)] = env
         return env
 
-    def _operator(self, name: str) -> Any:
-        op = self.ops.get(name)
+    def _operator(self, name: str, job: int, mode: str) -> Any:
+        op = self.ops.get((name, job))
         if op is None:
             op = self.specs[name].build()
-            self.ops[name] = op
+            bind_operator(op, self._env(job, mode))
+            self.ops[(name, job)] = op
         return op
 
     def run(self, item: WorkItem) -> WorkResult:
         """Run one episode and return its row."""
         job, spec = item
         log = run_episode(
-            self._env(job, spec.mode), self._operator(spec.user), seed=spec.seed, task=spec.task
+            self._env(job, spec.mode),
+            self._operator(spec.user, job, spec.mode),
+            seed=spec.seed,
+            task=spec.task,
         )
         row = {"user": spec.user, "task": spec.task, "mode": spec.mode, "episode": spec.episode,
                "seed": spec.seed, **episode_measures(log, spec.mode)}  # fmt: skip

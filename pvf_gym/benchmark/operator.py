@@ -9,6 +9,14 @@ live operator across processes: it is named by an :class:`~.design.OperatorSpec`
 one step of a reset env, so a factory that raises, an object without ``reset``, or an
 action of the wrong shape is one line on the command line, not a traceback from every
 worker after the pool has started.
+
+**The env's settings** (optional): an operator that needs the env it drives (its
+``max_force`` to turn newtons into actions, its ``dt``, its tasks and goals, its scene) has a
+method ``bind(env)``. :func:`bind_operator` calls it once after the operator is built and
+before its first ``reset``: in every benchmark worker (once per env-kwargs set), in
+:func:`check_operator`, and in the trainers' evaluation. An operator without ``bind`` works
+as before. The built-in operators all have one, so ``--env-kwarg max_force=20`` does not
+change the force in newtons any of them applies.
 """
 
 from __future__ import annotations
@@ -38,6 +46,16 @@ class Operator(Protocol):
         ...
 
 
+def bind_operator(operator: Any, env: Any) -> None:
+    """Call ``operator.bind(env)`` if the operator has one (see the module docstring).
+
+    ``env`` is the env the operator will drive (wrapped or not; read ``env.unwrapped``).
+    """
+    bind = getattr(operator, "bind", None)
+    if callable(bind):
+        bind(env)
+
+
 class OperatorError(ValueError):
     """An operator that cannot be built or does not meet :class:`Operator`: one line."""
 
@@ -47,13 +65,14 @@ def _one_line(exc: BaseException) -> str:
     return f"{type(exc).__name__}: {' '.join(str(exc).split())}"
 
 
-def check_operator(name: str, build: Any, env: Any | None = None, task: str | None = None) -> None:
-    """Build an operator with ``build()`` and check it; an :class:`OperatorError` if it fails.
+def check_operator(name: str, build: Any, env: Any | None = None, task: str | None = None) -> Any:
+    """Build an operator with ``build()``, check it and return it; an :class:`OperatorError` if not.
 
     Checks, in order: the factory returns without raising; the result has a callable
-    ``reset`` and is callable itself; and, with ``env``, that ``reset(seed=0)`` and one
-    call on a reset observation work and return a finite action of the env's shape.
-    Every message starts with the operator's name, so a list of several says which.
+    ``reset`` and is callable itself; and, with ``env``, that ``bind(env)`` (if it has
+    one), ``reset(seed=0)`` and one call on a reset observation work and return a finite
+    action of the env's shape. Every message starts with the operator's name, so a list of
+    several says which.
     """
     try:
         operator = build()
@@ -70,7 +89,11 @@ def check_operator(name: str, build: Any, env: Any | None = None, task: str | No
             f"{' and '.join(missing)}; an operator needs reset(seed) and __call__(obs, info) -> action"
         )
     if env is None:
-        return
+        return operator
+    try:
+        bind_operator(operator, env)
+    except Exception as exc:  # noqa: BLE001 - as above
+        raise OperatorError(f"operator {name!r}: bind(env) raised {_one_line(exc)}") from exc
     options = {"task": task} if task is not None else None
     obs, info = env.reset(seed=0, options=options)
     try:
@@ -92,3 +115,4 @@ def check_operator(name: str, build: Any, env: Any | None = None, task: str | No
             f"operator {name!r}: its action must be a finite array of shape {shape}, "
             f"got {array.tolist()!r}"
         )
+    return operator

@@ -36,10 +36,17 @@ def split_by_group(
     return {g: sel for g, sel in split.items() if sel}
 
 
-def write_outputs(out: Path, seed: int, title: str, groups: Mapping[str, str] | None = None) -> str:
+def write_outputs(
+    out: Path,
+    seed: int,
+    title: str,
+    groups: Mapping[str, str] | None = None,
+    by: str = "operator",
+) -> str:
     """Read ``out/episodes.csv`` and write the four reports; returns the table's markdown.
 
-    ``groups`` maps operator names to groups for per-operator reports; None pools them.
+    ``groups`` maps operator names to groups for per-group reports; None pools them.
+    ``by`` names the grouping in the files (``"operator"``, or ``"reliance"`` for terciles).
     """
     rows = read_episodes(out / "episodes.csv")
     design = out / "design.json"
@@ -53,13 +60,12 @@ def write_outputs(out: Path, seed: int, title: str, groups: Mapping[str, str] | 
         split = split_by_group(rows, groups)
         summaries = {g: summarise(sel, tasks) for g, sel in split.items()}
         stat_sets = {g: compare(sel, seed=seed, tasks=tasks) for g, sel in split.items()}
-        head = {"format_version": STATS_FORMAT_VERSION, "by": "operator",
+        head = {"format_version": STATS_FORMAT_VERSION, "by": by,
                 "operator_groups": dict(groups)}  # fmt: skip
         summary = {**head, "operators": summaries}
         stats = {**head, "operators": stat_sets}
         table = "\n".join(
-            table_markdown(summaries[g], stat_sets[g], f"{title}: operator group {g}")
-            for g in split
+            table_markdown(summaries[g], stat_sets[g], f"{title}: {by} group {g}") for g in split
         )
         plot_figure(summaries, out / "figure.png", title)
     write_json(out / "summary.json", summary)

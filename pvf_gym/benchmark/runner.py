@@ -52,8 +52,10 @@ def check_operators(operators: Sequence[OperatorSpec]) -> None:
 
 def check_operators_on_env(
     operators: Sequence[OperatorSpec], env_kwargs: dict[str, Any], mode: str, task: str
-) -> None:
-    """Build every operator once here and step it on a reset env: an OperatorError if not.
+) -> list[Any]:
+    """Build every operator once here, bind it and step it on a reset env; the operators built.
+
+    An OperatorError if one fails.
 
     The env has already passed :func:`check_env`. Done in the main process before any
     worker starts, so a factory that raises or returns no operator is one line naming
@@ -61,8 +63,7 @@ def check_operators_on_env(
     """
     env = gym.make(ENV_ID, assistance=mode, **check_env_kwargs(env_kwargs))
     try:
-        for spec in operators:
-            check_operator(spec.name, spec.build, env, task)
+        return [check_operator(spec.name, spec.build, env, task) for spec in operators]
     finally:
         env.close()
 

@@ -48,7 +48,9 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
         "--operators",
         default=default_operators,
         help=f"(default {default_operators!r}) "
-        "comma-separated: 'population' (the scripted users), shipped trained operators by "
+        "comma-separated: 'population' (people with their own route, arm and reliance: "
+        "agents.person), 'scripted' (the older scripted styles, agents.human), shipped "
+        "trained operators by "
         "name, or [NAME=]MODULE:FACTORY[?KEY=VALUE&KEY=VALUE...]: a factory imported with the "
         "current folder on sys.path (like python -m), called with the KEY=VALUE kwargs (parsed "
         "as in --env-kwarg), shown as NAME (default: FACTORY); e.g. "
@@ -57,10 +59,11 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
     )
     p.add_argument(
         "--by",
-        choices=("auto", "pooled", "operator"),
+        choices=("auto", "pooled", "operator", "reliance"),
         default="auto",
         help="'operator': table, figure facets and statistics per operator group (the "
-        "scripted population is one group, every other operator its own); 'pooled': one "
+        "population is one group, every other operator its own); 'reliance': per reliance "
+        "tercile of the users that have one (see users.csv), other operators apart; 'pooled': one "
         "table over all operators; 'auto' (default): per operator group when the operators "
         "form more than one group, else pooled",
     )
@@ -125,13 +128,16 @@ def check_backend(backend: str, ray_address: str | None) -> None:
 
 
 POPULATION_FACTORY = "agents:population_member"
+SCRIPTED_FACTORY = "agents:scripted_member"
 
 
-def population_specs(users: int, seed: int) -> list[OperatorSpec]:
-    """The scripted population: ``user0 .. user{users-1}``."""
+def population_specs(
+    users: int, seed: int, factory: str = POPULATION_FACTORY, prefix: str = "user"
+) -> list[OperatorSpec]:
+    """The population: ``user0 .. user{users-1}`` (the scripted styles: ``scripted0 ..``)."""
     if users < 1:
         raise ValueError(f"--users must be >= 1, got {users}")
-    return [OperatorSpec(f"user{i}", POPULATION_FACTORY, {"index": i, "n": users, "seed": seed})
+    return [OperatorSpec(f"{prefix}{i}", factory, {"index": i, "n": users, "seed": seed})
             for i in range(users)]  # fmt: skip
 
 
@@ -178,6 +184,9 @@ def operator_specs(text: str, users: int, seed: int) -> list[OperatorSpec]:
         if entry == "population":
             specs += population_specs(users, seed)
             continue
+        if entry == "scripted":
+            specs += population_specs(users, seed, SCRIPTED_FACTORY, "scripted")
+            continue
         if ":" in entry:
             specs.append(factory_spec(entry))
             continue
@@ -198,7 +207,8 @@ def operator_groups(specs: Sequence[OperatorSpec]) -> dict[str, str]:
     one kind of person, so they are reported together, as the users of a study are; any
     other operator (a trained policy, your own factory) is a kind of its own.
     """
-    return {s.name: "population" if s.factory == POPULATION_FACTORY else s.name for s in specs}
+    kinds = {POPULATION_FACTORY: "population", SCRIPTED_FACTORY: "scripted"}
+    return {s.name: kinds.get(s.factory, s.name) for s in specs}
 
 
 def resolve_by(by: str, specs: Sequence[OperatorSpec]) -> str:
@@ -378,9 +388,17 @@ def run(args: argparse.Namespace) -> int:
     from pvf_gym.benchmark.runner import check_operators_on_env
 
     try:
-        check_operators_on_env(specs, env_kwargs, modes[0], env_tasks[0])
+        built = check_operators_on_env(specs, env_kwargs, modes[0], env_tasks[0])
     except ValueError as exc:
         _usage_error(str(exc))
+    from pvf_gym.benchmark.users import (
+        USERS_FILE,
+        operator_parameters,
+        reliance_groups,
+        write_users,
+    )
+
+    user_params = [operator_parameters(op) for op in built]
     try:
         tasks = (
             env_tasks
@@ -403,6 +421,7 @@ def run(args: argparse.Namespace) -> int:
         _usage_error(str(exc))
     out.mkdir(parents=True, exist_ok=True)
     write_json(out / "design.json", design_record(args, specs, tasks, modes, env_kwargs, design))
+    write_users(out / USERS_FILE, specs, user_params)
 
     from pvf_gym.benchmark.runner import Job
 
@@ -417,7 +436,10 @@ def run(args: argparse.Namespace) -> int:
         f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
     )
     groups = operator_groups(specs) if args.by == "operator" else None
-    table = write_outputs(out, args.seed, title, groups=groups)
+    if args.by == "reliance":
+        rated = {s.name: p for s, p in zip(specs, user_params, strict=True)}
+        groups = reliance_groups(rated, operator_groups(specs))
+    table = write_outputs(out, args.seed, title, groups=groups, by=args.by)
     print(table)
     workers = (
         _count(args.workers or os.cpu_count() or 1, "worker")

@@ -97,6 +97,12 @@ def run(args: argparse.Namespace) -> int:
         sweep_record,
         write_sweep_outputs,
     )
+    from pvf_gym.benchmark.users import (
+        USERS_FILE,
+        operator_parameters,
+        reliance_groups,
+        write_users,
+    )
     from pvf_gym.files import write_json_atomic
 
     try:
@@ -108,7 +114,7 @@ def run(args: argparse.Namespace) -> int:
         points = grid_points(params)
         kwargs = [{**fixed, **point} for point in points]
         env_tasks = [check_env(k, modes[0]) for k in kwargs]
-        check_operators_on_env(specs, kwargs[0], modes[0], env_tasks[0][0])
+        built = check_operators_on_env(specs, kwargs[0], modes[0], env_tasks[0][0])
         designs = []
         for point, tasks in zip(points, env_tasks, strict=True):
             chosen = (
@@ -124,6 +130,7 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         usage_error("pvf sweep", str(exc))
 
+    user_params = [operator_parameters(op) for op in built]
     args.by = resolve_by(args.by, specs)
     out = args.out or Path("runs") / f"sweep-{dt.datetime.now():%Y%m%d-%H%M%S}"
     folders = [point_folder(i, p) for i, p in enumerate(points)]
@@ -147,6 +154,7 @@ def run(args: argparse.Namespace) -> int:
             job.out / "design.json",
             design_record(args, specs, tasks, modes, job.env_kwargs, design),
         )
+        write_users(job.out / USERS_FILE, specs, user_params)
 
     complete, seconds, already = run_with_progress(jobs, specs, args)
     if not complete:
@@ -154,13 +162,16 @@ def run(args: argparse.Namespace) -> int:
               "rerun the same command to resume")  # fmt: skip
         return 130
     groups = operator_groups(specs) if args.by == "operator" else None
+    if args.by == "reliance":
+        rated = {s.name: p for s, p in zip(specs, user_params, strict=True)}
+        groups = reliance_groups(rated, operator_groups(specs))
     for job, point, (tasks, _) in zip(jobs, points, designs, strict=True):
         title = (
             f"pvf sweep at {point_label(point)}: {_count(len(specs), 'operator')} × "
             f"{_count(len(tasks), 'task')} × {_count(len(modes), 'mode')} × "
             f"{_count(args.episodes, 'episode')}"
         )
-        write_outputs(job.out, args.seed, title, groups=groups)
+        write_outputs(job.out, args.seed, title, groups=groups, by=args.by)
     title = (
         f"pvf sweep: {_count(len(points), 'point')} × {_count(len(specs), 'operator')} × "
         f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
