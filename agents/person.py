@@ -266,8 +266,10 @@ class Person:
         habit: the person's own displacement of their route's mid point, m (3,).
         name: a label for tables.
 
-    Read-only attributes: :attr:`intent` (the task the person means now), :attr:`planned_point`
-    (where the arm pulls toward at the last step, after giving way), :attr:`params`.
+    Read-only attributes: :attr:`intent` (the task the person means now), :attr:`route` (the
+    current plan's via points), :attr:`give` (how far the plan has given way to the guide),
+    :attr:`planned_point` (where the arm pulled toward at the last
+    step, after giving way), :attr:`params`.
     """
 
     def __init__(
@@ -300,6 +302,16 @@ class Person:
         return self._intent
 
     @property
+    def route(self) -> FloatArray | None:
+        """The via points of the current plan, (P, 3) m; None before the first step."""
+        return None if self._via is None else self._via.copy()
+
+    @property
+    def give(self) -> FloatArray:
+        """How far the planned point has given way to the guide (:func:`yield_step`), m."""
+        return self._offset.copy()
+
+    @property
     def planned_point(self) -> FloatArray:
         """Where the arm pulled toward at the last step: the plan plus its give, m."""
         return self._planned_point.copy()
@@ -310,6 +322,7 @@ class Person:
         self._rng = np.random.default_rng(seed)
         self._t = 0.0
         self._plan: PlannedPath | None = None
+        self._via: FloatArray | None = None
         self._intent: str | None = None
         self._final: str | None = None
         self._switch_time = math.inf
@@ -400,6 +413,7 @@ class Person:
     def _new_plan(self, start: FloatArray, goal: FloatArray, start_time: float) -> PlannedPath:
         """A minimum-jerk plan along :meth:`via_points` at the person's speed."""
         via = self.via_points(np.asarray(start, dtype=np.float64), goal)
+        self._via = via
         length = float(np.sum(np.linalg.norm(np.diff(via, axis=0), axis=1)))
         return PlannedPath(via, minimum_jerk_duration(length, self.params.speed), start_time)
 

@@ -1,7 +1,22 @@
-"""Fit the scripted population's ranges to the paper's unassisted results, and nothing else.
+"""Fit a population's ranges to the paper's unassisted results, and nothing else.
 
-    .venv/bin/python scripts/calibrate_population.py [--budget N] [--episodes E]
-        [--users U] [--workers W] [--out assets/population.json]
+    .venv/bin/python scripts/calibrate_population.py [--kind people|scripted] [--budget N]
+        [--episodes E] [--users U] [--workers W] [--out assets/population.json]
+
+``--kind people`` (the default): the people of ``agents.person``, the benchmark's default
+population. Their arm stiffness K_h, reliance r, delay and force limit are drawn from
+their literature ranges (``agents.person.RANGES``) and not fitted. Fitted are three
+centres, each the middle of a uniform range of fixed relative width: the hand ``speed``
+(±25 %), the via points' ``route_scatter`` (±50 %) and the route's ``route_bow``
+(±50 %), searched in log space by Nelder-Mead with common random numbers (the same
+people, seeds ``[12345, i]``, and episode seeds at every evaluation). It prints target
+vs fitted with the residuals, then the **predictions**: the same people, same seeds, in
+"single" and "multi", against the paper's assisted columns (never fitted), each cell
+marked when it misses ±30 %. It writes the ``"people"`` section of ``--out`` (ranges,
+calibration, predictions), keeping the rest of the file.
+
+``--kind scripted``: the older scripted styles of ``agents.human``, as below; it writes
+the file's other sections and keeps the ``"people"`` one.
 
 Targets: the "gravity compensation only" column of the paper's Fig. 4 (Raiola et al.,
 ISIC 2015): tracking error 3.0 / 5.2 cm and execution time 2.7 / 3.3 s for its tasks
@@ -48,6 +63,8 @@ os.environ["OPENBLAS_NUM_THREADS"] = "1"
 os.environ["MKL_NUM_THREADS"] = "1"
 os.environ["NUMBA_NUM_THREADS"] = "1"
 
+import json
+
 import gymnasium as gym
 import numpy as np
 from scipy.optimize import minimize
@@ -60,8 +77,11 @@ from agents.human import (
     draw_population,
     save_population_spec,
 )
+from agents.person import DRAW_RANGES, RANGES, check_ranges, person_of_seed
 from pvf_gym.benchmark import run_episode
 from pvf_gym.benchmark.measures import episode_measures
+from pvf_gym.benchmark.report import PAPER_FIG4
+from pvf_gym.files import write_json_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
 TASK_OF_SHELF = {"lower": "Task 1", "upper": "Task 2"}
@@ -215,17 +235,204 @@ def fit_table(fitted: dict[tuple[str, str], float]) -> str:
     return "\n".join(lines)
 
 
+# ------------------------------------------------------------------------------ people
+PEOPLE_FITTED = {"speed": 0.25, "route_scatter": 0.5, "route_bow": 0.5}
+"""The fitted people's parameters and the half-width of their range, relative to its centre."""
+PEOPLE_START = {"speed": 0.25, "route_scatter": 0.0125, "route_bow": 0.03}
+"""Where the search starts: the centres of ``agents.person.DRAW_RANGES``."""
+MODES = ("none", "single", "multi")
+TOLERANCE = 0.30
+"""A cell is within the goal when |fitted − paper| <= 30 % of the paper's value."""
+
+
+def people_ranges(centres: dict[str, float]) -> dict[str, tuple[float, float]]:
+    """The draw ranges with the fitted centres, each clipped to its valid range."""
+    ranges = dict(DRAW_RANGES)
+    for name, half in PEOPLE_FITTED.items():
+        lo, hi = RANGES[name]
+        c = centres[name]
+        ranges[name] = (max(lo, c * (1.0 - half)), min(hi, c * (1.0 + half)))
+    return ranges
+
+
+def _person_episodes(
+    job: tuple[dict[str, list[float]], int, int, tuple[str, ...]],
+) -> list[tuple[Any, ...]]:
+    """(shelf index, mode, time, error) of every episode of one calibration person."""
+    ranges_json, index, episodes, modes = job
+    from pvf_gym.benchmark.operator import bind_operator
+    from pvf_gym.benchmark.runner import pin_threads
+
+    pin_threads()
+    envs = _ENV.setdefault("people", {})
+    ranges = {k: (float(v[0]), float(v[1])) for k, v in ranges_json.items()}
+    person = person_of_seed(np.random.SeedSequence([POPULATION_SEED, index]), ranges, f"cal{index}")
+    out = []
+    for mode in modes:
+        if mode not in envs:
+            envs[mode] = gym.make(pvf_gym.ENV_ID, assistance=mode)
+        bind_operator(person, envs[mode])
+        for i, shelf in enumerate(TASK_OF_SHELF):
+            for e in range(episodes):
+                log = run_episode(envs[mode], person, seed=1000 * index + e, task=shelf)
+                m = episode_measures(log, mode)
+                out.append((i, mode, float(m["time_s"]), float(m["tracking_error_cm"])))
+    return out
+
+
+class PeopleEvaluator:
+    """Mean time and error per shelf and mode of ``users`` people, with every evaluation logged."""
+
+    def __init__(self, users: int, episodes: int, workers: int) -> None:
+        self.users, self.episodes = users, episodes
+        self.pool = get_context("spawn").Pool(workers) if workers > 1 else None
+        self.history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]] = []
+
+    def means(
+        self, ranges: dict[str, tuple[float, float]], modes: tuple[str, ...] = ("none",)
+    ) -> dict[tuple[str, str, str], float]:
+        """(shelf, mode, measure) → the mean over people and episodes."""
+        jobs = [({k: list(v) for k, v in ranges.items()}, i, self.episodes, modes)
+                for i in range(self.users)]  # fmt: skip
+        runs = self.pool.map(_person_episodes, jobs) if self.pool else map(_person_episodes, jobs)
+        rows = [r for run in runs for r in run]
+        result = {}
+        for i, shelf in enumerate(TASK_OF_SHELF):
+            for mode in modes:
+                sel = [r for r in rows if r[0] == i and r[1] == mode]
+                result[(shelf, mode, "time_s")] = float(np.mean([r[2] for r in sel]))
+                result[(shelf, mode, "tracking_error_cm")] = float(np.mean([r[3] for r in sel]))
+        return result
+
+    def __call__(self, log_centres: Sequence[float]) -> float:
+        centres = {k: float(np.exp(x)) for k, x in zip(PEOPLE_FITTED, log_centres, strict=True)}
+        ranges = people_ranges(centres)
+        got = self.means(ranges)
+        fitted = {(s, m): got[(s, "none", m)] for (s, m) in TARGETS}
+        loss = float(sum(((fitted[k] - v) / v) ** 2 for k, v in TARGETS.items()))
+        self.history.append((centres, fitted, loss))
+        shown = " ".join(f"{k}={v:.4f}" for k, v in centres.items())
+        print(f"  eval {len(self.history):3d}: {shown}  loss={loss:.4f}", flush=True)
+        return loss
+
+    def close(self) -> None:
+        """Stop the worker processes."""
+        if self.pool is not None:
+            self.pool.close()
+            self.pool.join()
+
+
+def paper_value(shelf: str, mode: str, measure: str) -> float:
+    """The paper's Fig. 4 mean for our ``shelf`` (through :data:`TASK_OF_SHELF`) and ``mode``."""
+    return PAPER_FIG4[measure][TASK_OF_SHELF[shelf]][MODES.index(mode)]
+
+
+def prediction_table(means: dict[tuple[str, str, str], float]) -> tuple[str, list[dict[str, Any]]]:
+    """Every cell of Fig. 4 against the simulation: the text table and its rows.
+
+    "none" is the fitted column; "single" and "multi" are predictions. A cell misses when
+    it is more than :data:`TOLERANCE` off the paper's value.
+    """
+    lines = [f"{'paper task':<10} {'shelf':<6} {'mode':<7} {'measure':<18} {'paper':>6} "
+             f"{'sim':>6} {'rel':>7}  within 30 %"]  # fmt: skip
+    rows = []
+    for shelf in TASK_OF_SHELF:
+        for mode in MODES:
+            for measure in ("time_s", "tracking_error_cm"):
+                paper = paper_value(shelf, mode, measure)
+                sim = means[(shelf, mode, measure)]
+                rel = (sim - paper) / paper
+                ok = abs(rel) <= TOLERANCE
+                kind = "fitted" if mode == "none" else "predicted"
+                lines.append(
+                    f"{TASK_OF_SHELF[shelf]:<10} {shelf:<6} {mode:<7} {measure:<18} {paper:6.2f} "
+                    f"{sim:6.2f} {rel:+7.0%}  {'yes' if ok else 'NO'} ({kind})"
+                )
+                rows.append({"task": TASK_OF_SHELF[shelf], "shelf": shelf, "mode": mode,
+                             "measure": measure, "paper": paper, "simulated": round(sim, 4),
+                             "relative": round(rel, 4), "within_30pct": ok, "kind": kind})  # fmt: skip
+    return "\n".join(lines), rows
+
+
+def calibrate_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
+    """Fit the people's route and speed ranges, print the fit and the predictions, write them."""
+    start = time.perf_counter()
+    evaluator = PeopleEvaluator(args.users, args.episodes, args.workers)
+    try:
+        x0 = np.log([PEOPLE_START[k] for k in PEOPLE_FITTED])
+        simplex = np.vstack([x0, x0 + 0.4 * np.eye(len(x0))])
+        if args.budget <= len(x0):
+            for x in simplex[: args.budget]:
+                evaluator(x)
+        else:
+            minimize(evaluator, x0, method="Nelder-Mead",
+                     options={"maxfev": args.budget, "initial_simplex": simplex, "xatol": 0.02})  # fmt: skip
+        centres, fitted, loss = min(evaluator.history, key=lambda h: h[2])
+        ranges = people_ranges(centres)
+        means = evaluator.means(ranges, MODES)
+    finally:
+        evaluator.close()
+    seconds = time.perf_counter() - start
+
+    print(f"\nbest of {len(evaluator.history)} evaluations (loss {loss:.4f}), {seconds:.0f} s")
+    print("fitted centres: " + ", ".join(f"{k} {v:.4f}" for k, v in centres.items()))
+    print("\ncalibration (unassisted column only):")
+    print(fit_table(fitted))
+    table, rows = prediction_table(means)
+    print("\nFig. 4, every cell (same people and seeds; single and multi are predictions):")
+    print(table)
+    missed = [f"{r['task']} {r['mode']} {r['measure']}" for r in rows if not r["within_30pct"]]
+    print(f"\ncells missing +-30 %: {', '.join(missed) if missed else 'none'}")
+
+    command = " ".join(["scripts/calibrate_population.py",
+                        *map(shlex.quote, sys.argv[1:] if argv is None else argv)])  # fmt: skip
+    people = {
+        "ranges": {k: [round(v[0], 6), round(v[1], 6)] for k, v in ranges.items()},
+        "calibration": {
+            "command": command,
+            "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
+            "paper": "Raiola et al., ISIC 2015, Fig. 4, unassisted column only",
+            "task_mapping": dict(TASK_OF_SHELF),
+            "not_fitted": "arm_stiffness, arm_damping_ratio, reliance, delay, max_force, "
+            "change_of_mind, signal_noise: drawn from their literature ranges",
+            "fitted_centres": {k: round(v, 6) for k, v in centres.items()},
+            "targets": {f"{s}/{m}": v for (s, m), v in TARGETS.items()},
+            "fitted": {f"{s}/{m}": round(v, 4) for (s, m), v in fitted.items()},
+            "residuals": {
+                f"{s}/{m}": round(fitted[(s, m)] - v, 4) for (s, m), v in TARGETS.items()
+            },
+            "loss": round(loss, 6),
+            "evaluations": len(evaluator.history),
+            "users": args.users,
+            "episodes": args.episodes,
+            "population_seed": POPULATION_SEED,
+            "seconds": round(seconds, 1),
+        },
+        "predictions": rows,
+    }
+    check_ranges(people["ranges"], "fitted ranges")
+    existing = json.loads(args.out.read_text(encoding="utf-8")) if args.out.is_file() else {}
+    path = write_json_atomic(args.out, {**existing, "people": people})
+    print(f"wrote the 'people' section of {path}")
+    return 0
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     """Run the search, print the fit and write the ranges file."""
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--kind", choices=("people", "scripted"), default="people",
+                    help="which population to fit (see the module docstring)")  # fmt: skip
     ap.add_argument("--budget", type=int, default=80, help="objective evaluations")
     ap.add_argument("--episodes", type=int, default=2, help="episodes per user and shelf")
-    ap.add_argument("--users", type=int, default=3, help="calibration users per style")
+    ap.add_argument("--users", type=int, default=3,
+                    help="calibration users per style (scripted) or in all (people)")  # fmt: skip
     ap.add_argument("--workers", type=int, default=2, help="worker processes")
     ap.add_argument("--out", type=Path, default=ROOT / "assets" / "population.json")
     args = ap.parse_args(argv)
     if args.budget < 1 or args.episodes < 1 or args.users < 1 or args.workers < 1:
         ap.error("--budget, --episodes, --users and --workers must be >= 1")
+    if args.kind == "people":
+        return calibrate_people(args, argv)
 
     start = time.perf_counter()
     evaluator = Evaluator(args.users, args.episodes, args.workers)
@@ -280,7 +487,14 @@ def main(argv: Sequence[str] | None = None) -> int:
         style_ranges=spec.style_ranges,
         calibration=calibration,
     )
+    people = (
+        json.loads(args.out.read_text(encoding="utf-8")).get("people")
+        if args.out.is_file()
+        else None
+    )
     path = save_population_spec(final, args.out)
+    if people is not None:
+        write_json_atomic(path, {**json.loads(path.read_text(encoding="utf-8")), "people": people})
     print(f"wrote {path}")
     return 0
 
