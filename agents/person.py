@@ -11,7 +11,7 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
 * **Intent and route.** The intent is one of the env's tasks (:attr:`Person.intent`, the
   task's name). The route is the person's own, planned from the scene's geometry
   (:class:`agents.scene_map.SceneMap`), never from the guides: out of the compartment the
-  object is in (if any), through a mid point that bows away from the obstacles by
+  object is in (if any), through a mid point that bows level away from the obstacles by
   ``route_bow`` plus a habit of the person's own, to an approach point in front of the
   goal's opening, and in. Via points scatter with s.d. ``route_scatter`` afresh in every
   episode (trial-to-trial variability of via points, van Beers, Haggard & Wolpert, J.
@@ -46,7 +46,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
 
@@ -380,7 +380,8 @@ class Person:
     def _bow(self, a: FloatArray, b: FloatArray) -> FloatArray:
         """The mid point's bow away from the obstacles, ``route_bow`` long (a habit of caution).
 
-        Away from the obstacles' box centre, across the segment a→b; if the straight
+        Away from the obstacles' box centre, level (people carry a load around furniture,
+        not over it) and across the segment a→b; if the straight
         segment a→b does not clear the scene, the smallest bow that makes both halves
         clear (searched over directions across the segment) is added to it.
         """
@@ -389,6 +390,7 @@ class Person:
         axis = b - a
         axis = axis / max(float(np.linalg.norm(axis)), 1e-9)
         away = mid - 0.5 * (m.lower + m.upper)
+        away -= m.up * float(away @ m.up)
         away -= axis * float(away @ axis)
         norm = float(np.linalg.norm(away))
         away = away / norm if norm > 1e-9 else np.zeros(3)
@@ -471,7 +473,7 @@ class Person:
 
 
 def make_person(
-    seed: int | None = 0,
+    seed: int | Sequence[int] | np.random.SeedSequence | None = 0,
     env: Any | None = None,
     name: str = "person",
     ranges: Mapping[str, Range] | None = None,
@@ -482,11 +484,12 @@ def make_person(
     ``params`` are named as in :class:`PersonParams` (``arm_stiffness``, ``arm_damping_ratio``,
     ``reliance``, ``speed``, ``delay``, ``max_force``, ``change_of_mind``, ``route_scatter``,
     ``route_bow``, ``signal_noise``); a value outside its :data:`RANGES` entry is a
-    ``ValueError`` naming it and its range. ``ranges`` replaces draw ranges (default
-    :data:`DRAW_RANGES`). ``env``: bind the person to it now (else the benchmark binds it).
+    ``ValueError`` naming it and its range. ``ranges`` replaces draw ranges (default: the
+    shipped population's, :func:`default_ranges`). ``env``: bind the person to it now (else
+    the benchmark binds it).
     """
     rng = np.random.default_rng(seed)
-    person_params = draw_params(rng, params, ranges)
+    person_params = draw_params(rng, params, default_ranges() if ranges is None else ranges)
     habit = rng.normal(0.0, person_params.route_scatter, 3)
     person = Person(person_params, habit=habit, name=name)
     if env is not None:

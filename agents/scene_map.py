@@ -11,7 +11,7 @@ cupboard: the three-shelf scene, the 6-DoF arm's scene and a user's own scene wo
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 
 import mujoco
 import numpy as np
@@ -73,6 +73,7 @@ class SceneMap:
         centers, rotations, halves: the obstacles as oriented boxes, (B, 3), (B, 3, 3), (B, 3).
         offset: object centre minus wrist at the home pose, m (the held orientation keeps it).
         lower, upper: corners of the box around all obstacles, m.
+        up: the unit vector against gravity (world +z when the scene has no gravity).
     """
 
     centers: FloatArray
@@ -81,6 +82,7 @@ class SceneMap:
     offset: FloatArray
     lower: FloatArray
     upper: FloatArray
+    up: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
 
     @classmethod
     def from_scene(cls, scene: object) -> SceneMap:
@@ -107,7 +109,10 @@ class SceneMap:
         upper = (c + reach).max(axis=0) if len(c) else np.zeros(3)
         wrist = data.site_xpos[scene.wrist_site_id].copy()  # type: ignore[attr-defined]
         obj = data.site_xpos[scene.object_site_id].copy()  # type: ignore[attr-defined]
-        return cls(c, r, h, obj - wrist, lower, upper)
+        gravity = np.asarray(model.opt.gravity, dtype=np.float64)
+        norm = float(np.linalg.norm(gravity))
+        up = -gravity / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
+        return cls(c, r, h, obj - wrist, lower, upper, up)
 
     def _hits(self, a: FloatArray, b: FloatArray, margin: float) -> bool:
         return segment_hits_boxes(a, b, self.centers, self.rotations, self.halves + margin)

@@ -172,10 +172,23 @@ def test_calibration_script_runs_on_a_tiny_budget(tmp_path: Path) -> None:
     cmd = [sys.executable, str(ROOT / "scripts" / "calibrate_population.py")]
     cmd += ["--budget", "2", "--episodes", "1", "--users", "1", "--workers", "1"]
     proc = subprocess.run(
-        [*cmd, "--out", str(out)], capture_output=True, text=True, timeout=120, check=True
-    )
+        [*cmd, "--kind", "scripted", "--out", str(out)],
+        capture_output=True, text=True, timeout=120, check=True,
+    )  # fmt: skip
     assert "target" in proc.stdout and "upper" in proc.stdout and "lower" in proc.stdout
     spec = load_population_spec(out)
     assert spec.calibration["evaluations"] == 2
     assert set(spec.calibration["targets"].values()) == {2.7, 3.3, 3.0, 5.2}
     assert len(draw_population(2, 0, spec)) == 2
+    # The people's calibration adds its section and keeps the scripted one.
+    proc = subprocess.run(
+        [*cmd, "--kind", "people", "--out", str(out)],
+        capture_output=True, text=True, timeout=120, check=True,
+    )  # fmt: skip
+    assert "predicted" in proc.stdout and "cells missing" in proc.stdout
+    people = json.loads(out.read_text())["people"]
+    assert people["calibration"]["evaluations"] == 2
+    assert {(r["mode"], r["measure"]) for r in people["predictions"]} == {
+        (m, k) for m in ("none", "single", "multi") for k in ("time_s", "tracking_error_cm")
+    }
+    assert load_population_spec(out).calibration == spec.calibration
