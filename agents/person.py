@@ -28,9 +28,11 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
   guide, the decision to correct, and acting on a change of mind.
 * **Reliance** r (``reliance``, 0-1; the reliance gain of driver models for haptic shared
   control, Abbink, Mulder & Boer, Cogn. Tech. Work 2012): the planned point gives way
-  toward where the assistance pulls (:func:`yield_step`), so r = 1 follows the guide fully
-  and r = 0 holds the plan. Against a guide spring k, a person of reliance r holds their
-  plan with the effective stiffness (1 − r) K_h.
+  toward where the assistance pulls (the felt force in the observation, times the env's
+  ``max_force``), by the fraction r of the way that ends the arm's resistance to the pull
+  (:func:`give_target`, :func:`yield_step`): r = 1 follows the guide fully, r = 0 holds the
+  plan, and in between the arm holds its plan against the guide with the effective
+  stiffness (1 − r) K_h.
 * **A change of mind** (``change_of_mind``, the probability per episode): the person first
   intends another of the env's tasks, and at a random time switches to the episode's own,
   re-planning the route from the planned point there.
@@ -93,9 +95,9 @@ and speed ranges are what ``scripts/calibrate_population.py`` fits (the shipped
 ARM_MASS = 1.5
 """Effective endpoint mass of the human arm, kg (about 1-2 kg; Tsuji et al., Biol.
 Cybern. 1995), the mass the damping ratio refers to."""
-YIELD_TIME = 0.3
+YIELD_TIME = 0.1
 """Time constant of the planned point's giving way to the guide, s (a voluntary
-adaptation, slower than the reaction delay)."""
+adaptation, on top of the reaction delay)."""
 ENDPOINT_SCATTER = 0.003
 """S.d. of where a person aims at the goal, m (endpoint variability, van Beers 2004)."""
 SWITCH_WINDOW = (0.1, 0.6)
@@ -197,24 +199,36 @@ def impedance_force(
     return stiffness * (x_plan - x) + damping * (v_plan - v)
 
 
-def yield_step(
-    offset: FloatArray,
-    felt: FloatArray,
-    reliance: float,
-    stiffness: float,
-    dt: float,
-    tau: float = YIELD_TIME,
+def give_target(
+    felt: FloatArray, plan: FloatArray, wrist: FloatArray, reliance: float
 ) -> FloatArray:
-    """The planned point's offset after one step of giving way to the felt force, m.
+    """Where the planned point goes to give way to the felt force, as an offset from it, m.
 
-    δ' = δ + dt/τ · (r F_a / K_h − (1 − r) δ): the plan drifts toward where the assistance
-    pulls at a rate set by the reliance r and relaxes back toward the person's own route at
-    the rate 1 − r. r = 0 holds the plan (δ stays 0); r = 1 integrates the felt force until
-    the arm no longer resists the guide; in between, at rest, the arm holds its plan with
-    the effective stiffness (1 − r) K_h (δ = r/(1 − r) · F_a/K_h). After the reliance gain
-    of haptic shared control driver models (Abbink, Mulder & Boer 2012).
+    û = F_a / ‖F_a‖ is where the assistance pulls; d = û·(x − x_plan) is how far it has drawn
+    the wrist beyond the person's own route that way (both as seen, a delay ago). Giving
+    way fully moves the plan by max(d, 0) û, to the wrist along û, so the arm no longer
+    resists the pull (and is unchanged across it); a person of reliance r goes the fraction
+    r of that: r max(d, 0) û. r = 1 yields fully, r = 0 holds the plan; in between the arm
+    holds its plan against the guide with the effective stiffness (1 − r) K_h. After the
+    reliance gain of haptic shared control driver models (Abbink, Mulder & Boer 2012).
+    Zero with no felt force.
     """
-    return offset + (dt / tau) * (reliance * felt / stiffness - (1.0 - reliance) * offset)
+    norm = float(np.linalg.norm(felt))
+    if norm <= 1e-9:
+        return np.zeros(3)
+    u = felt / norm
+    return reliance * max(float(u @ (wrist - plan)), 0.0) * u
+
+
+def yield_step(
+    offset: FloatArray, target: FloatArray, dt: float, tau: float = YIELD_TIME
+) -> FloatArray:
+    """The planned point's offset after one step toward its :func:`give_target`, m.
+
+    δ' = δ + dt/τ (δ* − δ): a first-order approach with the time constant τ of a voluntary
+    adaptation, on the delayed observation (the delay is the caller's).
+    """
+    return offset + (dt / tau) * (target - offset)
 
 
 def signal_dependent_noise(
@@ -445,7 +459,9 @@ class Person:
             self._corrections += 1
 
         felt = seen[OBS_FORCE] * self.max_force
-        self._offset = yield_step(self._offset, felt, p.reliance, p.arm_stiffness, self.dt)
+        plan_then, _ = self._plan.at(self._t - p.delay)
+        target = give_target(felt, plan_then, seen[OBS_WRIST], p.reliance)
+        self._offset = yield_step(self._offset, target, self.dt)
         x_plan, v_plan = self._plan.at(self._t)
         self._planned_point = x_plan + self._offset
         force = impedance_force(p.arm_stiffness, p.arm_damping, self._planned_point, v_plan,

@@ -25,6 +25,7 @@ from agents.person import (
     Person,
     PersonParams,
     arm_damping,
+    give_target,
     impedance_force,
     make_person,
     yield_step,
@@ -112,47 +113,53 @@ def test_the_person_applies_the_impedance_force_on_the_current_state(env: Any) -
 
 
 # ------------------------------------------------------------------ reliance
-def test_yield_step_by_hand() -> None:
-    felt = np.array([10.0, 0.0, 0.0])
-    assert np.all(yield_step(np.zeros(3), felt, 0.0, 500.0, 0.02) == 0.0)
-    np.testing.assert_allclose(
-        yield_step(np.zeros(3), felt, 1.0, 500.0, 0.02), [0.02 / YIELD_TIME * 10 / 500, 0, 0]
-    )
+def test_give_target_and_yield_step_by_hand() -> None:
+    plan = np.array([0.5, 0.0, 0.3])
+    pulled = plan + [0.0, 0.01, 0.0]  # the guide has drawn the wrist 1 cm along +y
+    up_y = np.array([0.0, 8.0, 0.0])
+    np.testing.assert_allclose(give_target(up_y, plan, pulled, 1.0), [0.0, 0.01, 0.0])
+    np.testing.assert_allclose(give_target(up_y, plan, pulled, 0.3), [0.0, 0.003, 0.0])
+    assert np.all(give_target(up_y, plan, pulled, 0.0) == 0.0)
+    assert np.all(give_target(-up_y, plan, pulled, 1.0) == 0.0)  # pulled back toward the plan
+    assert np.all(give_target(np.zeros(3), plan, pulled, 1.0) == 0.0)  # nothing felt
+    slanted = np.array([0.0, 3.0, 4.0])  # only the part along the pull gives: 0.6 cm along û
+    np.testing.assert_allclose(give_target(slanted, plan, pulled, 1.0), 0.006 * slanted / 5.0)
+    target = np.array([0.0, 0.01, 0.0])
+    np.testing.assert_allclose(yield_step(np.zeros(3), target, 0.02), 0.02 / YIELD_TIME * target)
 
 
 @pytest.mark.parametrize("reliance", [0.0, 0.5, 1.0])
 def test_reliance_under_a_constant_assistance_force(env: Any, reliance: float) -> None:
-    """r = 0 holds the plan; r = 1 integrates the felt force; r = 1/2 settles at F/K."""
+    """The guide holds the wrist 1 cm off the plan with 8 N: r = 0 holds the plan (the arm
+    pulls back K_h x 1 cm), r = 1 gives way until it no longer resists, r = 1/2 halfway."""
     k_h = 400.0
-    person = make_person(seed=2, arm_stiffness=k_h, reliance=reliance, **QUIET)
+    person = make_person(seed=2, arm_stiffness=k_h, reliance=reliance, delay=0.1, **QUIET)
     person.bind(env)
     person.reset(seed=0)
     x0 = np.array([0.625, -0.375, 0.375])  # exact in float32
-    felt_units = np.array([0.0, 0.25, 0.0])  # 10 N along +y with max_force 40 N
-    felt_n = felt_units * 40.0
-    steps = 5  # all before the reach starts (delay >= 0.1 s = 5 steps): the plan is x0
-    for _ in range(steps):
-        person(obs_at(x0, felt=felt_units), {})
-    give = person.planned_point - x0
+    pulled = x0 + np.array([0.0, 2.0**-7, 0.0])  # 7.8 mm, exact in float32
+    felt = np.array([0.0, 0.2, 0.0])  # 8 N along +y with max_force 40 N
+    person(obs_at(x0), {})  # the plan starts here
+    a = 0.02 / YIELD_TIME
+    d = 2.0**-7
+    for k in range(1, 10):  # t < 2 delays: the plan seen a delay ago is still the start
+        action = person(obs_at(pulled, felt=felt), {})
+        if k == 5:  # t = 0.1 s: the reach starts now, the plan is still at its start
+            at_start = action
+        seen_steps = max(0, k - 5)  # the pull is seen 5 steps (0.1 s) late
+        expected = reliance * d * (1.0 - (1.0 - a) ** seen_steps)
+        np.testing.assert_allclose(person.give, [0.0, expected, 0.0], atol=1e-12)
     if reliance == 0.0:
-        assert np.all(give == 0.0)
-    elif reliance == 1.0:
-        np.testing.assert_allclose(give, steps * 0.02 / YIELD_TIME * felt_n / k_h, rtol=1e-6)
-    else:
-        a = 0.02 / YIELD_TIME
-        expected = 0.0
-        for _ in range(steps):
-            expected += a * (reliance * felt_n[1] / k_h - (1 - reliance) * expected)
-        np.testing.assert_allclose(give, [0.0, expected, 0.0], rtol=1e-6)
-
-
-def test_partial_reliance_settles_at_the_effective_stiffness() -> None:
-    """At rest δ = r/(1 - r) F/K: the plan is held with (1 - r) K_h against the guide."""
-    felt, k_h, r = np.array([0.0, 12.0, 0.0]), 600.0, 0.25
-    offset = np.zeros(3)
-    for _ in range(3000):
-        offset = yield_step(offset, felt, r, k_h, 0.02)
-    np.testing.assert_allclose(offset, r / (1 - r) * felt / k_h, rtol=1e-9)
+        assert np.all(person.give == 0.0)
+        assert at_start[1] * 40.0 == pytest.approx(-k_h * d, rel=1e-5)  # the arm holds its plan
+    # At rest (the same arithmetic iterated): the give settles at r d and the arm resists the
+    # guide with (1 - r) K_h d, nothing when r = 1.
+    give = person.give
+    for _ in range(500):
+        give = yield_step(give, give_target(felt * 40.0, x0, pulled, reliance), 0.02)
+    np.testing.assert_allclose(give, [0.0, reliance * d, 0.0], atol=1e-12)
+    resist = impedance_force(k_h, 0.0, x0 + give, np.zeros(3), pulled, np.zeros(3))
+    np.testing.assert_allclose(resist, [0.0, -(1.0 - reliance) * k_h * d, 0.0], atol=1e-9)
 
 
 # ------------------------------------------------------------------ delay
@@ -162,10 +169,12 @@ def test_voluntary_reactions_see_the_world_a_delay_late(env: Any) -> None:
     person.reset(seed=0)
     assert person.delay_steps == 5
     x0 = np.array([0.625, -0.375, 0.375])  # exact in float32
+    goal = env.unwrapped.task_goal("lower")
     gives, planned = [], []
     for k in range(12):
         felt = (0.0, 0.0, 0.5) if k >= 3 else (0.0, 0.0, 0.0)  # a force step at step 3
-        person(obs_at(x0, felt=felt, goal=env.unwrapped.task_goal("lower")), {"task": "lower"})
+        x = x0 if k == 0 else x0 + [0.0, 0.0, 0.0078125]
+        person(obs_at(x, felt=felt, goal=goal), {"task": "lower"})
         gives.append(float(person.give[2]))
         planned.append(person.planned_point.copy())
     # The yield reacts to the step at 3 only at step 3 + 5.
