@@ -1,6 +1,6 @@
 """Fit a population's ranges to the paper's unassisted results, and nothing else.
 
-    .venv/bin/python scripts/calibrate_population.py [--kind people|scripted] [--budget N]
+    .venv/bin/python scripts/calibrate_population.py [--kind people|scripted] [--predict-only] [--budget N]
         [--episodes E] [--users U] [--workers W] [--out assets/population.json]
 
 ``--kind people`` (the default): the people of ``agents.person``, the benchmark's default
@@ -13,7 +13,9 @@ people, seeds ``[12345, i]``, and episode seeds at every evaluation). It prints 
 vs fitted with the residuals, then the **predictions**: the same people, same seeds, in
 "single" and "multi", against the paper's assisted columns (never fitted), each cell
 marked when it misses ±30 %. It writes the ``"people"`` section of ``--out`` (ranges,
-calibration, predictions), keeping the rest of the file.
+calibration, predictions), keeping the rest of the file. ``--predict-only`` recomputes
+only the predictions of the ranges already in ``--out`` (after a change to how people use
+the guides, which does not act without guides and so leaves the fit as it was).
 
 ``--kind scripted``: the older scripted styles of ``agents.human``, as below; it writes
 the file's other sections and keeps the ``"people"`` one.
@@ -354,6 +356,40 @@ def prediction_table(means: dict[tuple[str, str, str], float]) -> tuple[str, lis
     return "\n".join(lines), rows
 
 
+def predict_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
+    """``--predict-only``: the predictions of the ranges already in ``--out``, nothing fitted.
+
+    The model of how people use the guides (their reliance) does not act without guides, so
+    the fitted "none" column stays as it was; the assisted columns are recomputed with the
+    same people and seeds, and the file's ``"predictions"`` replaced.
+    """
+    start = time.perf_counter()
+    try:
+        existing = json.loads(args.out.read_text(encoding="utf-8"))
+        people = dict(existing["people"])
+        ranges = check_ranges(people["ranges"], str(args.out))
+    except (OSError, KeyError, TypeError, ValueError) as exc:
+        raise SystemExit(f"--predict-only needs the 'people' section of {args.out}: {exc}") from exc
+    evaluator = PeopleEvaluator(args.users, args.episodes, args.workers)
+    try:
+        means = evaluator.means(ranges, MODES)
+    finally:
+        evaluator.close()
+    table, rows = prediction_table(means)
+    print(f"Fig. 4, every cell, {time.perf_counter() - start:.0f} s (ranges of {args.out}; "
+          "single and multi are predictions):")  # fmt: skip
+    print(table)
+    missed = [f"{r['task']} {r['mode']} {r['measure']}" for r in rows if not r["within_30pct"]]
+    print(f"\ncells missing +-30 %: {', '.join(missed) if missed else 'none'}")
+    command = " ".join(["scripts/calibrate_population.py",
+                        *map(shlex.quote, sys.argv[1:] if argv is None else argv)])  # fmt: skip
+    people["predictions"] = rows
+    people["predictions_command"] = command
+    write_json_atomic(args.out, {**existing, "people": people})
+    print(f"wrote the predictions into the 'people' section of {args.out}")
+    return 0
+
+
 def calibrate_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     """Fit the people's route and speed ranges, print the fit and the predictions, write them."""
     start = time.perf_counter()
@@ -422,6 +458,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--kind", choices=("people", "scripted"), default="people",
                     help="which population to fit (see the module docstring)")  # fmt: skip
+    ap.add_argument("--predict-only", action="store_true",
+                    help="with --kind people: recompute only the predictions of --out's ranges")  # fmt: skip
     ap.add_argument("--budget", type=int, default=80, help="objective evaluations")
     ap.add_argument("--episodes", type=int, default=2, help="episodes per user and shelf")
     ap.add_argument("--users", type=int, default=3,
@@ -432,7 +470,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if args.budget < 1 or args.episodes < 1 or args.users < 1 or args.workers < 1:
         ap.error("--budget, --episodes, --users and --workers must be >= 1")
     if args.kind == "people":
-        return calibrate_people(args, argv)
+        return (predict_people if args.predict_only else calibrate_people)(args, argv)
 
     start = time.perf_counter()
     evaluator = Evaluator(args.users, args.episodes, args.workers)
