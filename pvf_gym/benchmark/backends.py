@@ -39,6 +39,7 @@ from pvf_gym import ENV_ID
 from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec, make_kwargs
 from pvf_gym.benchmark.episode import run_episode
 from pvf_gym.benchmark.measures import episode_measures
+from pvf_gym.benchmark.operator import bind_operator
 from pvf_gym.benchmark.results import EpisodeKey
 from pvf_gym.envs.tasks import GuideNamingWarning
 
@@ -152,7 +153,9 @@ class EpisodeWorker:
     """The state one worker keeps for its whole life: envs and operators, built once each.
 
     ``env_kwargs`` holds one dict per job and ``env_ids`` its env id (default all
-    ``pvf_gym/Cupboard-v0``); an env is keyed by (job, mode, method), an operator by its name (operators reset with each episode's seed, so one per name serves every job).
+    ``pvf_gym/Cupboard-v0``); an env is keyed by (job, mode, method), an operator by
+    (name, job): it is bound to its job's env (:func:`~.operator.bind_operator`, the env's
+    ``max_force``, ``dt`` and tasks, which the modes share) and resets with each episode's seed.
     ``search_path`` is the driver's current folder, put on ``sys.path`` so that a
     ``my_ops:make`` beside the user imports in a worker whose own folder is elsewhere
     (Ray starts its workers in a session folder). ``remote``: this is a worker process of
@@ -177,7 +180,7 @@ class EpisodeWorker:
         self.env_kwargs = [dict(k) for k in env_kwargs]
         self.env_ids = list(env_ids) if env_ids is not None else [ENV_ID] * len(self.env_kwargs)
         self.envs: dict[tuple[int, str, str], Any] = {}
-        self.ops: dict[str, Any] = {}
+        self.ops: dict[tuple[str, int], Any] = {}
         self.ready_at = 0.0
 
     def warm_up(self, item: WorkItem) -> tuple[int, float]:
@@ -191,7 +194,7 @@ class EpisodeWorker:
         if not self.ready_at:
             job, spec = item
             self._env(job, spec.mode, spec.method)
-            self._operator(spec.user)
+            self._operator(spec.user, job, spec.mode, spec.method)
             self.ready_at = time.time()
         return os.getpid(), self.ready_at
 
@@ -202,11 +205,12 @@ class EpisodeWorker:
             self.envs[(job, mode, method)] = env
         return env
 
-    def _operator(self, name: str) -> Any:
-        op = self.ops.get(name)
+    def _operator(self, name: str, job: int, mode: str, method: str) -> Any:
+        op = self.ops.get((name, job))
         if op is None:
             op = self.specs[name].build()
-            self.ops[name] = op
+            bind_operator(op, self._env(job, mode, method))
+            self.ops[(name, job)] = op
         return op
 
     def run(self, item: WorkItem) -> WorkResult | EpisodeFailure:
@@ -221,7 +225,7 @@ class EpisodeWorker:
         try:
             env = self._env(job, spec.mode, spec.method)
             source = "operator"
-            watched = _Watched(self._operator(spec.user))
+            watched = _Watched(self._operator(spec.user, job, spec.mode, spec.method))
             source = "episode"
             log = run_episode(env, watched, seed=spec.seed, task=spec.task)
         except KeyboardInterrupt:

@@ -56,9 +56,10 @@ def report_set(
     tasks: list[str] | None,
     title: str,
     groups: Mapping[str, str] | None,
+    by: str = "operator",
 ) -> tuple[dict[str, Any], dict[str, Any], str, str, dict[str, dict[str, Any]]]:
     """(summary, stats, table markdown, main table, figure facets) of one method's rows,
-    pooled or by group."""
+    pooled or by group (``by`` names the grouping: operator, or reliance terciles)."""
     if groups is None:
         summary = summarise(rows, tasks)
         stats = compare(rows, seed=seed, tasks=tasks)
@@ -67,16 +68,16 @@ def report_set(
     split = split_by_group(rows, groups)
     summaries = {g: summarise(sel, tasks) for g, sel in split.items()}
     stat_sets = {g: compare(sel, seed=seed, tasks=tasks) for g, sel in split.items()}
-    head = {"format_version": STATS_FORMAT_VERSION, "by": "operator",
+    head = {"format_version": STATS_FORMAT_VERSION, "by": by,
             "operator_groups": dict(groups)}  # fmt: skip
     table = "\n".join(
-        table_markdown(summaries[g], stat_sets[g], f"{title}: operator group {g}") for g in split
+        table_markdown(summaries[g], stat_sets[g], f"{title}: {by} group {g}") for g in split
     )
     brief = "\n".join(
         line for g in split
-        for line in main_table_lines(summaries[g], f"{title}: operator group {g}")
+        for line in main_table_lines(summaries[g], f"{title}: {by} group {g}")
     )  # fmt: skip
-    facets = {f"operator group: {g}": summary for g, summary in summaries.items()}
+    facets = {f"{by} group: {g}": summary for g, summary in summaries.items()}
     return {**head, "operators": summaries}, {**head, "operators": stat_sets}, table, brief, facets
 
 
@@ -86,10 +87,12 @@ def write_outputs(
     title: str,
     groups: Mapping[str, str] | None = None,
     verbose: bool = True,
+    by: str = "operator",
 ) -> str:
     """Read ``out/episodes.csv`` and write the four reports; returns the table's markdown.
 
-    ``groups`` maps operator names to groups for per-operator reports; None pools them.
+    ``groups`` maps operator names to groups for per-group reports; None pools them;
+    ``by`` names the grouping in the files (``"operator"``, or ``"reliance"`` for terciles).
     The methods are those of the rows, in design.json's order. ``verbose`` False returns
     only the main table (per method and group), the part worth a terminal; ``table.md``
     always holds everything.
@@ -106,9 +109,9 @@ def write_outputs(
         named = (
             f"{title} (multi: method {methods[0]})" if methods and methods != ["paper"] else title
         )
-        summary, stats, table, brief, facets = report_set(rows, seed, tasks, named, groups)
+        summary, stats, table, brief, facets = report_set(rows, seed, tasks, named, groups, by)
     else:
-        parts = {m: report_set(rows_of_method(rows, m), seed, tasks, f"{title}: method {m}", groups)
+        parts = {m: report_set(rows_of_method(rows, m), seed, tasks, f"{title}: method {m}", groups, by)
                  for m in methods}  # fmt: skip
         head = {"format_version": STATS_FORMAT_VERSION, "by_method": methods}
         pairwise = compare_methods(rows, seed=seed, tasks=tasks, methods=methods)

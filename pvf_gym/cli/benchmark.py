@@ -57,7 +57,9 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
         "--operators",
         default=default_operators,
         help=f"(default {default_operators!r}) "
-        "comma-separated: 'population' (the scripted users), shipped trained operators by "
+        "comma-separated: 'population' (people with their own route, arm and reliance: "
+        "agents.person), 'scripted' (the older scripted styles, agents.human), shipped "
+        "trained operators by "
         "name, or [NAME=]MODULE:FACTORY[?KEY=VALUE&KEY=VALUE...]: a factory imported with the "
         "current folder on sys.path (like python -m), called with the KEY=VALUE kwargs (parsed "
         "as in --env-kwarg), shown as NAME (default: FACTORY); e.g. "
@@ -66,10 +68,11 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
     )
     p.add_argument(
         "--by",
-        choices=("auto", "pooled", "operator"),
+        choices=("auto", "pooled", "operator", "reliance"),
         default="auto",
         help="'operator': table, figure facets and statistics per operator group (the "
-        "scripted population is one group, every other operator its own); 'pooled': one "
+        "population is one group, every other operator its own); 'reliance': per reliance "
+        "tercile of the users that have one (see users.csv), other operators apart; 'pooled': one "
         "table over all operators; 'auto' (default): per operator group when the operators "
         "form more than one group, else pooled",
     )
@@ -153,13 +156,16 @@ def check_backend(backend: str, ray_address: str | None) -> None:
 
 
 POPULATION_FACTORY = "agents:population_member"
+SCRIPTED_FACTORY = "agents:scripted_member"
 
 
-def population_specs(users: int, seed: int) -> list[OperatorSpec]:
-    """The scripted population: ``user0 .. user{users-1}``."""
+def population_specs(
+    users: int, seed: int, factory: str = POPULATION_FACTORY, prefix: str = "user"
+) -> list[OperatorSpec]:
+    """The population: ``user0 .. user{users-1}`` (the scripted styles: ``scripted0 ..``)."""
     if users < 1:
         raise ValueError(f"--users must be >= 1, got {users}")
-    return [OperatorSpec(f"user{i}", POPULATION_FACTORY, {"index": i, "n": users, "seed": seed})
+    return [OperatorSpec(f"{prefix}{i}", factory, {"index": i, "n": users, "seed": seed})
             for i in range(users)]  # fmt: skip
 
 
@@ -206,6 +212,9 @@ def operator_specs(text: str, users: int, seed: int) -> list[OperatorSpec]:
         if entry == "population":
             specs += population_specs(users, seed)
             continue
+        if entry == "scripted":
+            specs += population_specs(users, seed, SCRIPTED_FACTORY, "scripted")
+            continue
         if ":" in entry:
             specs.append(factory_spec(entry))
             continue
@@ -226,7 +235,8 @@ def operator_groups(specs: Sequence[OperatorSpec]) -> dict[str, str]:
     one kind of person, so they are reported together, as the users of a study are; any
     other operator (a trained policy, your own factory) is a kind of its own.
     """
-    return {s.name: "population" if s.factory == POPULATION_FACTORY else s.name for s in specs}
+    kinds = {POPULATION_FACTORY: "population", SCRIPTED_FACTORY: "scripted"}
+    return {s.name: kinds.get(s.factory, s.name) for s in specs}
 
 
 def resolve_by(by: str, specs: Sequence[OperatorSpec]) -> str:
@@ -437,12 +447,20 @@ def run(args: argparse.Namespace) -> int:
                 check_env(env_kwargs, "multi", env_id, method)
     except ValueError as exc:
         _usage_error(str(exc))
+    from pvf_gym.benchmark.users import (
+        USERS_FILE,
+        operator_parameters,
+        reliance_groups,
+        write_users,
+    )
+
     try:
-        check_operators_on_env(
+        built = check_operators_on_env(
             specs, env_kwargs, modes[0], scene_tasks[env_ids[0]][0], env_ids[0], methods[0]
         )
     except ValueError as exc:
         _usage_error(str(exc))
+    user_params = [operator_parameters(op) for op in built]
     designs: dict[str, tuple[tuple[str, ...], list[EpisodeSpec]]] = {}
     for env_id, env_tasks in scene_tasks.items():
         try:
@@ -478,6 +496,7 @@ def run(args: argparse.Namespace) -> int:
         folder.mkdir(parents=True, exist_ok=True)
         write_json(folder / "design.json",
                    design_record(args, specs, tasks, modes, env_kwargs, design, env_id, methods))  # fmt: skip
+        write_users(folder / USERS_FILE, specs, user_params)
         jobs.append(Job(folder, design, env_kwargs, env_id))
 
     complete, seconds, already = run_with_progress(jobs, specs, args)
@@ -488,6 +507,9 @@ def run(args: argparse.Namespace) -> int:
         return 130
     groups = operator_groups(specs) if args.by == "operator" else None
     verbose = getattr(args, "verbose", False)
+    if args.by == "reliance":
+        rated = {s.name: p for s, p in zip(specs, user_params, strict=True)}
+        groups = reliance_groups(rated, operator_groups(specs))
     for env_id, folder in folders.items():
         tasks = designs[env_id][0]
         scene = f" on {env_id}" if len(env_ids) > 1 else ""
@@ -495,7 +517,9 @@ def run(args: argparse.Namespace) -> int:
             f"pvf benchmark{scene}: {_count(len(specs), 'operator')} × {_count(len(tasks), 'task')} × "
             f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
         )
-        table = write_outputs(folder, args.seed, title, groups=groups, verbose=verbose)
+        table = write_outputs(
+            folder, args.seed, title, groups=groups, verbose=verbose, by=args.by
+        )
         if len(env_ids) == 1:
             print(table)
     from pvf_gym.benchmark.leaderboard import write_leaderboard
