@@ -1,4 +1,4 @@
-"""The fused, compiled controller tick: the reference tick of :mod:`.reference` in one pass.
+"""The fused, compiled controller tick: the reference tick of :mod:`~pvf_gym.control.reference` in one pass.
 
 The tick runs at every physics step (500 Hz), so its cost decides the env's speed. The numpy
 reference costs about 100 µs per tick in small-array overhead; this numba kernel does the

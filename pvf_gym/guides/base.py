@@ -68,7 +68,7 @@ _F64 = np.dtype(np.float64)
 class PackedGuideSet:
     """What the built-in guide sets share: names, ``evaluate`` and the hot path's checks.
 
-    Subclasses call :meth:`_set_names` and implement :meth:`_kernel`, the compiled
+    Subclasses call ``_set_names`` and implement ``_kernel``, the compiled
     evaluation on already checked arrays. ``evaluate_into`` checks shapes and dtypes on
     every call (a few hundred ns) because a wrong-sized output array would otherwise let
     compiled code write past its end.

@@ -67,10 +67,15 @@ _SIDECAR = "demoset.json"
 UNITS_PER_METRE: dict[str, float] = {"m": 1.0, "cm": 100.0, "mm": 1000.0}
 """How many of each accepted position unit make a metre (``--units``)."""
 MAX_EXTENT_M = 3.0
+"""Largest extent of a plausible demo, m (module docstring)."""
 MIN_EXTENT_M = 0.01
+"""Smallest extent of a demo that moves, m."""
 MAX_REACH_M = 2.5
+"""Farthest a demo point may be from the robot base, m."""
 MAX_SPEED_M_S = 5.0
+"""Fastest plausible wrist speed, m/s, over windows of :data:`SPEED_WINDOW_S`."""
 SPEED_WINDOW_S = 0.02
+"""Shortest window over which the speed is measured, s."""
 _TYPICAL_EXTENT_M = 0.3
 
 

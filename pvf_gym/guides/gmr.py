@@ -39,7 +39,7 @@ units squared, i.e. a phase standard deviation of 0.02, that of a uniform bin of
 1/14). EM components of a K <= 10 fit are wider than that, so the floor only acts on
 collapsed components, typically at the slow start or end of a reach. Measured on a
 synthetic reach (arc-length phase) fitted with K = 6, 10, 15: without the floor the
-largest |dJ/ds| on the rail was 137, 274 and 612 m, with it 8.6, 8.4 and 16 m (a floor
+largest ``|dJ/ds|`` on the rail was 137, 274 and 612 m, with it 8.6, 8.4 and 16 m (a floor
 of 1e-3 gives 7.5-9 m; larger floors widen every component and so smooth the mean).
 The floor is applied *keeping the regression line and the
 conditional covariance of the component* (``b_k`` and ``S_k`` unchanged) and only

@@ -90,10 +90,15 @@ FloatArray = NDArray[np.float64]
 IntArray = NDArray[np.int64]
 
 SILHOUETTE_MIN = 0.5
+"""Below this best silhouette the demos form one cluster (module docstring, step 3)."""
 MAX_AUTO_CLUSTERS = 6
+"""Most clusters the silhouette rule tries."""
 DEFAULT_K = 5
+"""Components of a guide learned from a single demo, which cannot be cross-validated."""
 K_CANDIDATES: tuple[int, ...] = (3, 4, 5, 6, 8, 10)
+"""Component counts tried by the leave-one-demo-out rule."""
 GOAL_RADIUS_M = 0.10
+"""A guide is named after a goal site only when it ends within this distance of it, m."""
 _MIN_PER_BIN = 5
 _MIN_PER_COMPONENT = 20
 

@@ -215,7 +215,7 @@ class CupboardScene:
         self.object_site_id: int = self._id(mujoco.mjtObj.mjOBJ_SITE, "object")
         self.wrist_body_id: int = int(m.site_bodyid[self.wrist_site_id])
         self.hand_body_id: int = int(m.nbody - 1)
-        """The operator's hand handle (see :func:`_add_hand`), the last body of the model."""
+        """The operator's hand handle (see ``_add_hand``), the last body of the model."""
         self.hand_mocap_id: int = int(m.body_mocapid[self.hand_body_id])
         contact = self._id(mujoco.mjtObj.mjOBJ_SENSOR, "cupboard_contact")
         self.contact_sensor_adr: int = int(m.sensor_adr[contact])
@@ -336,7 +336,7 @@ class CupboardScene:
         """g(q) of eq. (11), N m: MuJoCo's ``qfrc_gravcomp`` (a view when dofs are 0..6).
 
         Valid after ``mj_step1``/``mj_forward``. The actuators already apply it (see
-        :func:`_compile_with_gravity_compensation`); the controller reads it only to keep
+        ``_compile_with_gravity_compensation``); the controller reads it only to keep
         g + its own torque within the torque limits, and to split Coriolis from gravity.
         """
         return self.data.qfrc_gravcomp[self._dofs]

@@ -1,7 +1,7 @@
 """Joint speed limits of the arm, from the scene file.
 
 MJCF has attributes for joint position limits (``range``) and torque limits (the motors'
-``ctrlrange``), but none for joint speed. A scene gives them as a custom numeric,
+``ctrlrange``), but none for joint speed. A scene gives them as a custom numeric::
 
     <custom>
       <numeric name="joint_speed_limits" data="1.4835 1.4835 ..."/>

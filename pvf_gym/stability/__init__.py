@@ -52,10 +52,10 @@ Per trial, the stiffest closed-loop modes at the start state bound ω²:
   inverse rotational inertia (≈ 1100 s⁻², ω ≈ 33 rad/s: the bound's usual maximum);
 * posture spring: K_q λ_max(M⁻¹) (0 at the default K_q = 0).
 
-A step counts as a rise beyond tolerance when ΔS_n > (h ω_max)² |S_phys,n| + 10⁻⁹ J, with
+A step counts as a rise beyond tolerance when ΔS_n > (h ω_max)² ``|S_phys,n|`` + 10⁻⁹ J, with
 S_phys the candidate without T (the tank is exact bookkeeping, not integrated), i.e. about
 0.45 % of H per step. The bound is checked, not assumed: ``integration_residual_ratio`` is
-the largest |ΔH_n − D_n h − h Ḣ_n| / tol_n over contact-free steps, with Ḣ_n the formula
+the largest ``|ΔH_n − D_n h − h Ḣ_n|`` / tol_n over contact-free steps, with Ḣ_n the formula
 above at state n. A ratio below 1 means the tolerance covers the measured integration
 error. The continuous-time D with ṗ of the softmax taken analytically (including the
 change of Σ_i(s_i) along the rail) is no substitute for the discrete jump: where the
@@ -81,7 +81,7 @@ p_1 p_2 (ε̇_2ᵀ Σ_2⁻¹ ε_2 − ε̇_1ᵀ Σ_1⁻¹ ε_1), which reduces t
 L-shaped seen from above (through the cupboard opening, then into it), so no flat plane
 holds both; the surface through the mean of their horizontal paths, with coordinates u
 (arc length along that path, m) and z (m), holds both to within
-:attr:`GuideSurface.off_surface` (reported). Starts unreachable by IK or closer than
+``GuideSurface.off_surface`` (reported). Starts unreachable by IK or closer than
 ``clearance`` to the cupboard are redrawn.
 
 Workers pin BLAS threads to one each (``OMP_NUM_THREADS`` and friends are set in the

@@ -1,0 +1,218 @@
+"""Pages of the pvf_gym site written from the code at build time, so they cannot drift.
+
+* ``_generated/environment_spec.md``: the class docstring of
+  :class:`pvf_gym.envs.cupboard.CupboardEnv`, a Markdown spec in the style of Gymnasium's
+  MuJoCo envs, with its headings moved one level down to sit inside the environment page.
+* ``_generated/cli.md``: every ``pvf`` command's ``--help``, walked from
+  :func:`pvf_gym.cli.build_parser` (the parser the console script runs).
+
+The API reference renders docstrings as reStructuredText; the env's class docstring is
+Markdown, so there it is replaced by a pointer to the environment page, which renders it.
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import inspect
+import os
+import pkgutil
+import re
+from pathlib import Path
+from typing import Any
+
+from sphinx.application import Sphinx
+
+# Third-party and standard-library types in the signatures and docstrings: without
+# intersphinx (the build stays offline and fast) these cannot resolve, and only these are
+# ignored by the nitpicky API pages. Every pvf_gym and agents name must resolve.
+THIRD_PARTY = (
+    "numpy", "np", "numpy.typing", "numba", "mujoco", "gymnasium", "gym", "scipy", "sklearn",
+    "torch", "stable_baselines3", "ray", "matplotlib", "statsmodels", "tqdm", "dtaidistance",
+    "imageio", "moviepy",
+    "collections", "collections.abc", "typing", "types", "pathlib", "os", "argparse",
+    "concurrent", "multiprocessing", "dataclasses", "enum", "io", "subprocess", "threading",
+    "json", "csv", "random", "datetime", "abc", "contextlib", "numbers",
+)
+_STDLIB_BARE = (
+    "Any", "Callable", "Iterable", "Iterator", "Mapping", "Sequence", "Path", "NDArray",
+    "Ellipsis", "Generator", "Protocol", "NamedTuple", "TextIO", "IO", "Literal", "TypeVar", "ndarray",
+    "PathLike", "Namespace", "ArgumentParser", "float64", "float32", "int64", "int32",
+    "bool_", "ArrayLike", "DTypeLike", "Env", "Wrapper", "Space", "Box", "MjModel", "MjData",
+    "MjSpec", "Figure", "Axes", "Future", "Executor", "ProcessPoolExecutor", "Queue",
+    "Event", "Thread", "Lock", "Popen", "Enum", "IntEnum", "ModuleType", "TracebackType",
+    "BaseAlgorithm", "VecEnv", "VecEnvWrapper", "BaseCallback", "GMMsklearn", "Generic",
+    "Self", "ObjectRef", "SupportsFloat", "ActorHandle", "EzPickle", "VectorEnv",
+    "AutoresetMode", "Tensor", "Module", "dtype", "integer", "floating", "_SubParsersAction",
+)
+NITPICK_IGNORE_REGEX: list[tuple[str, str]] = [] if os.environ.get("PVF_DOCS_NO_IGNORE") else [
+    (r"py:.*", r"({})\..+".format("|".join(re.escape(m) for m in THIRD_PARTY))),
+    (r"py:.*", r"({})".format("|".join(re.escape(n) for n in _STDLIB_BARE))),
+    # Type aliases and TypeVars of third-party generics rendered by name.
+    (r"py:.*", r"(T|T_co|ObsType|ActType|RenderFrame|Array|FloatArray|IntArray|BoolArray)"),
+]
+
+ENV_CLASS = "pvf_gym.envs.cupboard.CupboardEnv"
+
+# The packages of the API reference, one page each, every public module found at build time,
+# so modules added later appear without editing the site. The CLI has its own page.
+API_PACKAGES = (
+    "pvf_gym", "pvf_gym.control", "pvf_gym.guides", "pvf_gym.scene", "pvf_gym.envs",
+    "pvf_gym.benchmark", "pvf_gym.stability", "pvf_gym.cli", "agents",
+)
+
+
+def environment_spec() -> str:
+    """The env's class docstring as Markdown, headings shifted from ``##`` to ``###``."""
+    from pvf_gym.envs.cupboard import CupboardEnv
+
+    doc = inspect.getdoc(CupboardEnv) or ""
+    return re.sub(r"^(#+) ", lambda m: "#" + m.group(1) + " ", doc, flags=re.MULTILINE) + "\n"
+
+
+def _subcommands(parser: argparse.ArgumentParser) -> list[tuple[str, argparse.ArgumentParser]]:
+    """(full command, parser) for ``parser`` and every subcommand below it, depth first."""
+    found = [(parser.prog, parser)]
+    for action in parser._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for sub in dict.fromkeys(action.choices.values()):
+                found += _subcommands(sub)
+    return found
+
+
+def cli_reference() -> str:
+    """One section per ``pvf`` command: its description and its ``--help`` verbatim."""
+    from pvf_gym.cli import build_parser
+
+    lines = [
+        "# CLI reference",
+        "",
+        "Written at build time from the parsers the `pvf` console script runs, so every",
+        "command, flag and default here is the installed one. `pvf COMMAND --help` prints the",
+        "same text.",
+        "",
+    ]
+    for prog, parser in _subcommands(build_parser()):
+        parser.formatter_class = lambda prog: argparse.HelpFormatter(prog, width=88)
+        lines += [f"## `{prog}`", "", "```text", parser.format_help().rstrip(), "```", ""]
+    return "\n".join(lines)
+
+
+def api_modules(package: str) -> list[str]:
+    """The public modules directly inside ``package`` (not subpackages, not ``_private``)."""
+    pkg = importlib.import_module(package)
+    return sorted(
+        f"{package}.{info.name}"
+        for info in pkgutil.iter_modules(pkg.__path__)
+        if not info.ispkg and not info.name.startswith("_")
+    )
+
+
+def api_page(package: str) -> str:
+    """reST for one package: its docstring, then each module's docstring and members."""
+    lines = [package, "=" * len(package), "", f".. automodule:: {package}", ""]
+    for module in api_modules(package):
+        lines += [module, "-" * len(module), "", f".. automodule:: {module}",
+                  "   :members:", "   :ignore-module-all:", ""]
+    return "\n".join(lines)
+
+
+def _write_if_changed(path: Path, text: str) -> None:
+    """Write ``text`` only when it differs, so Sphinx does not rebuild unchanged pages."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    if not path.exists() or path.read_text(encoding="utf-8") != text:
+        path.write_text(text, encoding="utf-8")
+
+
+def write_generated(app: Sphinx) -> None:
+    """Write the generated pages into ``docs/_generated`` before Sphinx reads sources."""
+    out = Path(app.srcdir) / "_generated"
+    _write_if_changed(out / "environment_spec.md", environment_spec())
+    _write_if_changed(out / "cli.md", cli_reference())
+    api = Path(app.srcdir) / "api" / "generated"
+    for package in API_PACKAGES:
+        _write_if_changed(api / f"{package}.rst", api_page(package))
+
+
+def markdown_docstring_pointer(
+    app: Sphinx, what: str, name: str, obj: Any, options: Any, lines: list[str]
+) -> None:
+    """Replace the env's Markdown class docstring by a pointer to the page that renders it."""
+    if what == "class" and name == ENV_CLASS:
+        lines[:] = [
+            "The Gymnasium env ``pvf_gym/Cupboard-v0``. Its class docstring is a Markdown",
+            "specification (spaces, rewards, info, every keyword argument with its default),",
+            "rendered in full on :doc:`/environment`.",
+        ]
+
+
+def _runtime_target(name: str) -> str | None:
+    """Where the object importable as ``name`` is defined (``module.qualname``), if anywhere."""
+    parts = name.split(".")
+    for cut in range(len(parts) - 1, 0, -1):
+        try:
+            obj: Any = importlib.import_module(".".join(parts[:cut]))
+        except ImportError:
+            continue
+        try:
+            for attr in parts[cut:]:
+                obj = getattr(obj, attr)
+        except AttributeError:
+            return None
+        module, qualname = getattr(obj, "__module__", None), getattr(obj, "__qualname__", None)
+        if isinstance(module, str) and isinstance(qualname, str):
+            return f"{module}.{qualname}"
+        return None
+    return None
+
+
+def resolve_reexport(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
+    """Resolve a name a package re-exports (``agents.make_population``) to its definition.
+
+    The API pages document each object once, in the module that defines it; the packages'
+    docstrings and the user guide name objects as users import them. A name documented
+    nowhere stays unresolved, so the nitpicky build still reports it.
+    """
+    if node.get("refdomain") != "py":
+        return None
+    domain = env.get_domain("py")
+    target, module, klass = node["reftarget"], node.get("py:module"), node.get("py:class")
+    candidates = [target]
+    if module:
+        candidates += [f"{module}.{klass}.{target}" if klass else "", f"{module}.{target}"]
+    for candidate in filter(None, candidates):
+        real = _runtime_target(candidate)
+        if real is None and module and "." not in target:
+            # Data has no __module__: find the one documented object of that name in the
+            # package the reference was written in.
+            package = module.split(".")[0]
+            hits = [k for k in domain.objects if k.endswith(f".{target}") and k.startswith(package)]
+            real = hits[0] if len(hits) == 1 else None
+        if real and real != candidate and real in domain.objects:
+            return domain.resolve_xref(
+                env, node["refdoc"], app.builder, node["reftype"], real, node, contnode
+            )
+    return None
+
+
+def _attribute_as_prose(self: Any) -> list[str]:
+    """An attribute's docstring kept as written (replaces napoleon's inline-type parsing).
+
+    Napoleon reads ``"Physics steps per operator step: 10 at 500 Hz."`` as the type
+    ``Physics steps per operator step``, which the nitpicky build then cannot resolve;
+    this codebase annotates types in code and writes prose in docstrings.
+    """
+    return list(self._consume_to_end())
+
+
+def setup(app: Sphinx) -> dict[str, Any]:
+    """Register the generators and the nitpick exceptions."""
+    from sphinx.ext.napoleon.docstring import GoogleDocstring
+
+    GoogleDocstring._parse_attribute_docstring = _attribute_as_prose  # type: ignore[method-assign]
+    app.connect("builder-inited", write_generated)
+    app.connect("autodoc-process-docstring", markdown_docstring_pointer)
+    app.connect("missing-reference", resolve_reexport)
+    app.config.nitpicky = True
+    app.config.nitpick_ignore_regex = NITPICK_IGNORE_REGEX
+    return {"parallel_read_safe": True, "parallel_write_safe": True}
