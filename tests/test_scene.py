@@ -17,6 +17,7 @@ from scipy.interpolate import CubicSpline  # noqa: E402
 
 from pvf_gym.paths import asset_path  # noqa: E402
 from pvf_gym.scene import CupboardScene  # noqa: E402
+from pvf_gym.scene.mujoco_log import WarningCatcher  # noqa: E402
 
 # KUKA LBR iiwa 14 R820 data sheet (see the header of assets/iiwa14.xml)
 JOINT_LIMITS_DEG = np.array([170, 120, 170, 120, 170, 120, 175], float)
@@ -302,13 +303,20 @@ def test_accessors_and_frames(scene: CupboardScene) -> None:
     np.testing.assert_array_equal(d.qpos, scene.home_qpos)
 
 
-def test_warning_count_sees_bad_physics() -> None:
+def test_warning_count_sees_bad_physics(tmp_path, monkeypatch) -> None:
+    # Stepped outside the env, bad physics goes through MuJoCo's default warning handler,
+    # which appends to MUJOCO_LOG.TXT in the current folder; the env's WarningCatcher is
+    # what keeps the text instead, so it guards these steps as the env does.
+    monkeypatch.chdir(tmp_path)
     scene = CupboardScene()
     assert scene.warning_count() == 0
     scene.data.qvel[0] = np.nan
-    scene.step1()
-    scene.step2()
+    with WarningCatcher() as catcher:
+        scene.step1()
+        scene.step2()
     assert scene.warning_count() > 0
+    assert "Nan, Inf or huge value in QVEL" in catcher.take()
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
 
 
 # ------------------------------------------------------------------ rendering

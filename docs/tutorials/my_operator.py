@@ -30,14 +30,15 @@ MAX_FORCE = 40.0  # N at action 1: the env's default max_force
 
 
 class SpringHand:
-    """Pull toward the goal with stiffness ``stiffness`` (N/m) and damping ``damping`` (N·s/m).
+    """Pull toward the goal with ``stiffness`` (N/m) and ``damping`` (N·s/m), at most ``limit`` N.
 
     A little force noise, seeded by ``reset``, makes each episode a different trial of the
     same person; the three modes of one episode share the seed, so they are paired.
     """
 
-    def __init__(self, stiffness: float = 250.0, damping: float = 20.0, noise: float = 1.0):
-        self.stiffness, self.damping, self.noise = stiffness, damping, noise
+    def __init__(self, stiffness: float = 250.0, damping: float = 20.0, limit: float = 20.0,
+                 noise: float = 1.0):
+        self.stiffness, self.damping, self.limit, self.noise = stiffness, damping, limit, noise
         self.rng = np.random.default_rng()
 
     def reset(self, seed: int | None = None) -> None:
@@ -47,12 +48,16 @@ class SpringHand:
         to_goal, velocity = obs[9:12], obs[3:6]
         force = self.stiffness * to_goal - self.damping * velocity
         force = force + self.rng.normal(0.0, self.noise, 3)
-        return np.clip(force / MAX_FORCE, -1.0, 1.0).astype(np.float32)
+        norm = float(np.linalg.norm(force))
+        if norm > self.limit:
+            force *= self.limit / norm
+        return (force / MAX_FORCE).astype(np.float32)
 
 
-def make(stiffness: float = 250.0, damping: float = 20.0, noise: float = 1.0) -> SpringHand:
+def make(stiffness: float = 250.0, damping: float = 20.0, limit: float = 20.0,
+         noise: float = 1.0) -> SpringHand:
     """The factory ``pvf benchmark --operators 'NAME=my_operator:make?KEY=VALUE'`` calls."""
-    return SpringHand(stiffness, damping, noise)
+    return SpringHand(stiffness, damping, limit, noise)
 
 
 def main() -> None:

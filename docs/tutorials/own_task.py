@@ -1,8 +1,8 @@
 """Your own task end to end: demos → guides → env → benchmark.
 
 1. Write demonstrations as CSV files (``t,x,y,z``, seconds and metres in the robot's base
-   frame), the format a real robot's log is converted to. Here: the shipped demos of the
-   two shelves, plus five reaches of a new task, lifting the object 20 cm above the start.
+   frame), the format a real robot's log is converted to. Here: four of the shipped demos
+   of each shelf, plus four reaches of a new task, lifting the object 20 cm above the start.
 2. Learn a guide library from the folder with ``pvf guides learn``, naming the guides.
 3. Make the env on that library: every guide is a task.
 4. Benchmark it with ``pvf benchmark --env-kwarg guides=...``.
@@ -35,16 +35,19 @@ def min_jerk(start: np.ndarray, goal: np.ndarray, duration: float, dt: float) ->
     return start + (goal - start) * (10 * s**3 - 15 * s**4 + 6 * s**5)
 
 
-def write_demos(folder: Path) -> None:
-    """The shipped shelf demos and five noisy lifts, one CSV file per demo."""
+def write_demos(folder: Path, per_task: int = 4) -> None:
+    """``per_task`` shipped demos of each shelf and as many noisy lifts, one CSV per demo."""
     shipped = load_demos(asset_path("cupboard_demos.npz"))
+    assert shipped.tasks is not None  # the shipped set carries its labels (unused to learn)
+    shelves = [d for shelf in ("upper", "lower")
+               for d in [t for t, task in zip(shipped.trajectories, shipped.tasks, strict=True)
+                         if task == shelf][:per_task]]
     rng = np.random.default_rng(0)
     lifts = [min_jerk(START, LIFT + rng.normal(0.0, 0.005, 3), 1.5 + 0.1 * j, shipped.dt)
-             for j in range(5)]
-    demos = DemoSet(trajectories=list(shipped.trajectories) + lifts,
-                    times=[np.arange(len(d)) * shipped.dt for d in list(shipped.trajectories) + lifts],
-                    dt=shipped.dt)
-    save_csv_folder(folder, demos)
+             for j in range(per_task)]
+    trajectories = shelves + lifts
+    times = [np.arange(len(d)) * shipped.dt for d in trajectories]
+    save_csv_folder(folder, DemoSet(trajectories=trajectories, times=times, dt=shipped.dt))
 
 
 def pvf(*args: str) -> None:
@@ -58,8 +61,10 @@ def main(out: Path) -> None:
     write_demos(out / "demos")
     # The clusters are listed in order; here they are the upper shelf, the lower shelf and
     # the lift (the shipped demos come first in file order).
+    # --components 3 fixes the mixture size instead of choosing it by cross-validation,
+    # which keeps this tutorial quick.
     pvf("guides", "learn", str(out / "demos"), "--names", "upper,lower,lift",
-        "--out", str(out / "mylib.npz"))
+        "--components", "3", "--out", str(out / "mylib.npz"))
 
     env = gym.make("pvf_gym/Cupboard-v0", guides=str(out / "mylib.npz"), task="lift")
     print("tasks:", env.unwrapped.tasks)
