@@ -138,6 +138,14 @@ def fragment(result: Result, commit: str, where: str, stdout: str) -> str:
     return "\n".join(lines)
 
 
+def first_table(markdown: str) -> str:
+    """The first Markdown table of ``markdown`` (its contiguous ``|`` lines)."""
+    lines = markdown.splitlines()
+    start = next(i for i, line in enumerate(lines) if line.startswith("|"))
+    end = next((i for i in range(start, len(lines)) if not lines[i].startswith("|")), len(lines))
+    return "\n".join(lines[start:end])
+
+
 def replace_between(text: str, begin: str, end: str, body: str) -> str:
     """``text`` with everything between the ``begin`` and ``end`` lines replaced by ``body``."""
     try:
@@ -156,6 +164,8 @@ def run(result: Result, fragments: Path = FRAGMENTS, images: Path = IMAGES) -> P
     done = subprocess.run(_argv(result.command), cwd=ROOT, env=env, text=True,
                           stdout=subprocess.PIPE)
     sys.stdout.write(done.stdout)
+    # The pages say where a figure was made by cores and load only, not by folder.
+    stdout = done.stdout.replace(f"{ROOT}/", "")
     if done.returncode != 0:
         raise SystemExit(f"{result.name}: the command failed with exit status {done.returncode}")
     images.mkdir(parents=True, exist_ok=True)
@@ -163,9 +173,9 @@ def run(result: Result, fragments: Path = FRAGMENTS, images: Path = IMAGES) -> P
         shutil.copyfile(ROOT / source, images / image)
     fragments.mkdir(parents=True, exist_ok=True)
     path = fragments / f"{result.name}.md"
-    path.write_text(fragment(result, commit, where, done.stdout), encoding="utf-8")
-    if result.name == "benchmark" and README.exists():
-        table = (ROOT / result.table).read_text(encoding="utf-8") if result.table else ""
+    path.write_text(fragment(result, commit, where, stdout), encoding="utf-8")
+    if result.name == "benchmark" and README.exists() and result.table is not None:
+        table = first_table((ROOT / result.table).read_text(encoding="utf-8"))
         README.write_text(replace_between(README.read_text(encoding="utf-8"), README_BEGIN,
                                           README_END, table), encoding="utf-8")
     return path

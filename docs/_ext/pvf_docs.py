@@ -14,14 +14,19 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import importlib.util
 import inspect
 import os
 import pkgutil
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
+from docutils import nodes
+from docutils.statemachine import StringList
 from sphinx.application import Sphinx
+from sphinx.util.docutils import SphinxDirective
 
 # Third-party and standard-library types in the signatures and docstrings: without
 # intersphinx (the build stays offline and fast) these cannot resolve, and only these are
@@ -68,6 +73,12 @@ def environment_spec() -> str:
 
     doc = inspect.getdoc(CupboardEnv) or ""
     return re.sub(r"^(#+) ", lambda m: "#" + m.group(1) + " ", doc, flags=re.MULTILINE) + "\n"
+
+
+def version_history() -> str:
+    """The "Version History" section of the env's class docstring (the changelog page)."""
+    spec = environment_spec()
+    return spec.split("### Version History\n", 1)[1].split("\n### ", 1)[0].strip() + "\n"
 
 
 def _subcommands(parser: argparse.ArgumentParser) -> list[tuple[str, argparse.ArgumentParser]]:
@@ -129,6 +140,7 @@ def write_generated(app: Sphinx) -> None:
     out = Path(app.srcdir) / "_generated"
     _write_if_changed(out / "environment_spec.md", environment_spec())
     _write_if_changed(out / "cli.md", cli_reference())
+    _write_if_changed(out / "version_history.md", version_history())
     api = Path(app.srcdir) / "api" / "generated"
     for package in API_PACKAGES:
         _write_if_changed(api / f"{package}.rst", api_page(package))
@@ -195,6 +207,46 @@ def resolve_reexport(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
     return None
 
 
+def results_registry(srcdir: Path) -> dict[str, tuple[str, ...]]:
+    """Result name → command, from ``scripts/results.py`` (the one list of results)."""
+    spec = importlib.util.spec_from_file_location(
+        "pvf_results", srcdir.parent / "scripts" / "results.py")
+    assert spec is not None and spec.loader is not None
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[spec.name] = module  # dataclasses look their module up by name
+    spec.loader.exec_module(module)
+    return {r.name: r.command for r in module.RESULTS}
+
+
+class ResultDirective(SphinxDirective):
+    """``{result} NAME``: the fragment ``scripts/results.py NAME`` last wrote.
+
+    A result not generated yet renders as one line naming the command that generates it,
+    so a page can list a result before anyone has run it; a name that
+    ``scripts/results.py`` does not know is an error.
+    """
+
+    required_arguments = 1
+
+    def run(self) -> list[nodes.Node]:
+        name = self.arguments[0]
+        srcdir = Path(self.env.srcdir)
+        registry = results_registry(srcdir)
+        if name not in registry:
+            raise self.error(f"unknown result {name!r}; scripts/results.py knows {sorted(registry)}")
+        path = srcdir / "results" / "_fragments" / f"{name}.md"
+        self.env.note_dependency(str(path))
+        if path.exists():
+            text = path.read_text(encoding="utf-8")
+        else:
+            text = (f"Not generated yet: `python scripts/results.py {name}` runs "
+                    f"`{' '.join(registry[name])}` and writes it here.")
+        container = nodes.container(classes=["pvf-result"])
+        self.state.nested_parse(StringList(text.splitlines(), source=str(path)),
+                                self.content_offset, container)
+        return [container]
+
+
 def _attribute_as_prose(self: Any) -> list[str]:
     """An attribute's docstring kept as written (replaces napoleon's inline-type parsing).
 
@@ -213,6 +265,7 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.connect("builder-inited", write_generated)
     app.connect("autodoc-process-docstring", markdown_docstring_pointer)
     app.connect("missing-reference", resolve_reexport)
+    app.add_directive("result", ResultDirective)
     app.config.nitpicky = True
     app.config.nitpick_ignore_regex = NITPICK_IGNORE_REGEX
     return {"parallel_read_safe": True, "parallel_write_safe": True}
