@@ -107,13 +107,15 @@ def _argv(command: Sequence[str]) -> list[str]:
 
 
 def _commit() -> str:
-    """The short hash of HEAD, with ``+changes`` when the work tree differs from it."""
+    """The short hash of HEAD, with ``+changes`` when the measured code differs from it."""
     head = subprocess.run(["git", "rev-parse", "--short", "HEAD"], cwd=ROOT, text=True,
                           capture_output=True, check=True).stdout.strip()
-    # What this script itself writes does not count as a change to the measured code.
-    mine = [":!docs/results/_fragments", ":!docs/img/results", ":!README.md"]
-    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--", ".",
-                            *mine], cwd=ROOT, text=True, capture_output=True,
+    # Only what the commands run counts: the docs, the tests and this script's own output
+    # do not change a measured figure.
+    measured = ["pvf_gym", "agents", "assets", "scripts", ":!scripts/results.py",
+                "pyproject.toml", "constraints.txt"]
+    dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                            *measured], cwd=ROOT, text=True, capture_output=True,
                            check=True).stdout.strip()
     return f"{head}+changes" if dirty else head
 
