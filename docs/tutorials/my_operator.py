@@ -1,9 +1,10 @@
 """Your own operator: a person who pulls the wrist toward the goal like a spring.
 
-An operator is any object with ``reset(seed)`` and ``__call__(obs, info) -> action``
-(the :class:`pvf_gym.benchmark.Operator` protocol). The action is the force at the wrist
-in units of the env's ``max_force``, shape (3,). This one reads the observation only:
-``obs[3:6]`` is the wrist velocity and ``obs[9:12]`` the vector from the wrist to the goal.
+An operator is any object with ``reset(seed)`` and
+``__call__(obs, info) -> action`` (the :class:`pvf_gym.benchmark.Operator`
+protocol). The action is the force at the wrist in units of the env's
+``max_force``, shape (3,). This one reads the observation only: ``obs[3:6]`` is
+the wrist velocity and ``obs[9:12]`` the vector from the wrist to the goal.
 
 Run it here in the three assistance modes::
 
@@ -12,7 +13,8 @@ Run it here in the three assistance modes::
 or put it in the benchmark, from this folder (the module is imported with the current
 folder on ``sys.path``)::
 
-    pvf benchmark --operators 'spring=my_operator:make?stiffness=300' --episodes 2 --out runs/spring
+    pvf benchmark --operators 'spring=my_operator:make?stiffness=300' \
+        --episodes 2 --out runs/spring
 """
 
 from __future__ import annotations
@@ -30,21 +32,34 @@ MAX_FORCE = 40.0  # N at action 1: the env's default max_force
 
 
 class SpringHand:
-    """Pull toward the goal with ``stiffness`` (N/m) and ``damping`` (N·s/m), at most ``limit`` N.
+    """Pull toward the goal: ``stiffness`` N/m, ``damping`` N·s/m, at most ``limit`` N.
 
-    A little force noise, seeded by ``reset``, makes each episode a different trial of the
-    same person; the three modes of one episode share the seed, so they are paired.
+    A little force noise, seeded by ``reset``, makes each episode a different trial
+    of the same person; the three modes of one episode share the seed, so they are
+    paired.
     """
 
-    def __init__(self, stiffness: float = 250.0, damping: float = 20.0, limit: float = 20.0,
-                 noise: float = 1.0):
-        self.stiffness, self.damping, self.limit, self.noise = stiffness, damping, limit, noise
+    def __init__(
+        self,
+        stiffness: float = 250.0,
+        damping: float = 20.0,
+        limit: float = 20.0,
+        noise: float = 1.0,
+    ):
+        self.stiffness, self.damping, self.limit, self.noise = (
+            stiffness,
+            damping,
+            limit,
+            noise,
+        )
         self.rng = np.random.default_rng()
 
     def reset(self, seed: int | None = None) -> None:
         self.rng = np.random.default_rng(seed)
 
-    def __call__(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
+    def __call__(
+        self, obs: NDArray[np.float32], info: dict[str, Any]
+    ) -> NDArray[np.float32]:
         to_goal, velocity = obs[9:12], obs[3:6]
         force = self.stiffness * to_goal - self.damping * velocity
         force = force + self.rng.normal(0.0, self.noise, 3)
@@ -54,23 +69,30 @@ class SpringHand:
         return (force / MAX_FORCE).astype(np.float32)
 
 
-def make(stiffness: float = 250.0, damping: float = 20.0, limit: float = 20.0,
-         noise: float = 1.0) -> SpringHand:
-    """The factory ``pvf benchmark --operators 'NAME=my_operator:make?KEY=VALUE'`` calls."""
+def make(
+    stiffness: float = 250.0,
+    damping: float = 20.0,
+    limit: float = 20.0,
+    noise: float = 1.0,
+) -> SpringHand:
+    """What ``pvf benchmark --operators 'NAME=my_operator:make?KEY=VALUE'`` calls."""
     return SpringHand(stiffness, damping, limit, noise)
 
 
 def main() -> None:
     operator = make()
     assert isinstance(operator, Operator)  # the protocol is runtime-checkable
-    print(f"{'mode':<8}{'task':<8}{'success':>9}{'time [s]':>10}{'error [cm]':>12}{'collisions':>12}")
+    print(f"{'mode':<8}{'task':<8}{'success':>9}{'time [s]':>10}"
+          f"{'error [cm]':>12}{'collisions':>12}")
     for mode in ("none", "single", "multi"):
         env = gym.make("pvf_gym/Cupboard-v0", assistance=mode)
         for task in env.unwrapped.tasks:
             log = run_episode(env, operator, seed=0, task=task)
             error_cm = 100 * float(np.mean(log.tracking_errors))
-            print(f"{mode:<8}{task:<8}{log.success!s:>9}{log.duration:>10.2f}"
-                  f"{error_cm:>12.2f}{log.n_collisions:>12d}")
+            print(
+                f"{mode:<8}{task:<8}{log.success!s:>9}{log.duration:>10.2f}"
+                f"{error_cm:>12.2f}{log.n_collisions:>12d}"
+            )
         env.close()
 
 

@@ -29,7 +29,9 @@ START = np.array([0.62, -0.40, 0.36])  # the shipped scene's wrist at home
 LIFT = START + np.array([0.0, 0.0, 0.20])  # the new task's goal
 
 
-def min_jerk(start: np.ndarray, goal: np.ndarray, duration: float, dt: float) -> np.ndarray:
+def min_jerk(
+    start: np.ndarray, goal: np.ndarray, duration: float, dt: float
+) -> np.ndarray:
     """A minimum-jerk reach (Flash & Hogan 1985), (T, 3) positions at period ``dt``."""
     s = np.linspace(0.0, 1.0, int(round(duration / dt)) + 1)[:, None]
     return start + (goal - start) * (10 * s**3 - 15 * s**4 + 6 * s**5)
@@ -38,16 +40,28 @@ def min_jerk(start: np.ndarray, goal: np.ndarray, duration: float, dt: float) ->
 def write_demos(folder: Path, per_task: int = 4) -> None:
     """``per_task`` shipped demos of each shelf and as many noisy lifts, one CSV per demo."""
     shipped = load_demos(asset_path("cupboard_demos.npz"))
-    assert shipped.tasks is not None  # the shipped set carries its labels (unused to learn)
-    shelves = [d for shelf in ("upper", "lower")
-               for d in [t for t, task in zip(shipped.trajectories, shipped.tasks, strict=True)
-                         if task == shelf][:per_task]]
+    assert (
+        shipped.tasks is not None
+    )  # the shipped set carries its labels (unused to learn)
+    shelves = [
+        d
+        for shelf in ("upper", "lower")
+        for d in [
+            t
+            for t, task in zip(shipped.trajectories, shipped.tasks, strict=True)
+            if task == shelf
+        ][:per_task]
+    ]
     rng = np.random.default_rng(0)
-    lifts = [min_jerk(START, LIFT + rng.normal(0.0, 0.005, 3), 1.5 + 0.1 * j, shipped.dt)
-             for j in range(per_task)]
+    lifts = [
+        min_jerk(START, LIFT + rng.normal(0.0, 0.005, 3), 1.5 + 0.1 * j, shipped.dt)
+        for j in range(per_task)
+    ]
     trajectories = shelves + lifts
     times = [np.arange(len(d)) * shipped.dt for d in trajectories]
-    save_csv_folder(folder, DemoSet(trajectories=trajectories, times=times, dt=shipped.dt))
+    save_csv_folder(
+        folder, DemoSet(trajectories=trajectories, times=times, dt=shipped.dt)
+    )
 
 
 def pvf(*args: str) -> None:
@@ -63,18 +77,44 @@ def main(out: Path) -> None:
     # the lift (the shipped demos come first in file order).
     # --components 3 fixes the mixture size instead of choosing it by cross-validation,
     # which keeps this tutorial quick.
-    pvf("guides", "learn", str(out / "demos"), "--names", "upper,lower,lift",
-        "--components", "3", "--out", str(out / "mylib.npz"))
+    pvf(
+        "guides",
+        "learn",
+        str(out / "demos"),
+        "--names",
+        "upper,lower,lift",
+        "--components",
+        "3",
+        "--out",
+        str(out / "mylib.npz"),
+    )
 
-    env = gym.make("pvf_gym/Cupboard-v0", guides=str(out / "mylib.npz"), task="lift")
+    env = gym.make(
+        "pvf_gym/Cupboard-v0", guides=str(out / "mylib.npz"), task="lift"
+    )
     print("tasks:", env.unwrapped.tasks)
     obs, info = env.reset(seed=0)
     print("goal of 'lift':", np.round(info["goal_position"], 3))
     env.close()
 
-    pvf("benchmark", "--operators", "population", "--users", "1", "--episodes", "1",
-        "--tasks", "lift", "--workers", "1", "--no-progress",
-        "--env-kwarg", f"guides={out / 'mylib.npz'}", "--out", str(out / "bench"))
+    pvf(
+        "benchmark",
+        "--operators",
+        "population",
+        "--users",
+        "1",
+        "--episodes",
+        "1",
+        "--tasks",
+        "lift",
+        "--workers",
+        "1",
+        "--no-progress",
+        "--env-kwarg",
+        f"guides={out / 'mylib.npz'}",
+        "--out",
+        str(out / "bench"),
+    )
     print((out / "bench" / "table.md").read_text())
 
 

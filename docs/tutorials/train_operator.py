@@ -33,20 +33,46 @@ def pvf(*args: str) -> None:
 
 def main(out: Path, timesteps: int) -> None:
     run = out / "ppo_smoke"
-    pvf("train", "--algo", "ppo", "--assistance", "multi", "--timesteps", str(timesteps),
-        "--n-envs", "1", "--vec-env", "dummy", "--net-arch", "32,32",
-        "--hparam", "n_steps=512", "--hparam", "batch_size=64",
-        "--eval-freq", "1000000", "--checkpoint-freq", "1000000",
-        "--final-eval-episodes", "1", "--final-eval-modes", "multi",
-        "--no-progress", "--out", str(run))
+    pvf(
+        "train",
+        "--algo",
+        "ppo",
+        "--assistance",
+        "multi",
+        "--timesteps",
+        str(timesteps),
+        "--n-envs",
+        "1",
+        "--vec-env",
+        "dummy",
+        "--net-arch",
+        "32,32",
+        "--hparam",
+        "n_steps=512",
+        "--hparam",
+        "batch_size=64",
+        "--eval-freq",
+        "1000000",
+        "--checkpoint-freq",
+        "1000000",
+        "--final-eval-episodes",
+        "1",
+        "--final-eval-modes",
+        "multi",
+        "--no-progress",
+        "--out",
+        str(run),
+    )
     meta = json.loads((run / "model.json").read_text())
     print("model.json records:", sorted(meta))
 
     operator = agents.load(run)  # any model folder, as the shipped ones
     env = gym.make("pvf_gym/Cupboard-v0", assistance="multi")
     log = run_episode(env, operator, seed=0, task="upper")
-    print(f"one episode in 'multi': success {log.success}, {log.duration:.2f} s, "
-          f"tracking error {100 * float(np.mean(log.tracking_errors)):.2f} cm")
+    print(
+        f"one episode in 'multi': success {log.success}, {log.duration:.2f} s, "
+        f"tracking error {100 * float(np.mean(log.tracking_errors)):.2f} cm"
+    )
     env.close()
 
 
