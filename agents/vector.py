@@ -42,7 +42,7 @@ class NativeVecEnv(VecEnv):
         self._actions = np.zeros((num_envs, 3), np.float32)
 
     def reset(self) -> np.ndarray:
-        """Reset every copy with the seeds given to :meth:`seed` (then forgotten, as in SB3)."""
+        """Reset every copy with the seeds given to ``seed()`` (then forgotten, as in SB3)."""
         seeds = [s if s is None else int(s) for s in self._seeds]
         options = self._options[0] if self._options and self._options[0] else None
         obs, _ = self.venv.reset(seed=seeds, options=options)

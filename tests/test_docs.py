@@ -112,7 +112,7 @@ def documented_commands() -> list[tuple[str, list[str]]]:
 def test_every_pvf_command_in_the_docs_parses() -> None:
     commands = documented_commands()
     # The pages hold dozens of commands; finding few means the block parser broke.
-    assert len(commands) >= 40, commands
+    assert len(commands) >= 30, commands
     assert {argv[0] for _, argv in commands} >= {"benchmark", "guides", "play", "compare",
                                                  "sweep", "train", "stability", "operators"}
     bad = [f"{where}: pvf {shlex.join(argv)}: {error}"

@@ -32,30 +32,19 @@ from sphinx.util.docutils import SphinxDirective
 # intersphinx (the build stays offline and fast) these cannot resolve, and only these are
 # ignored by the nitpicky API pages. Every pvf_gym and agents name must resolve.
 THIRD_PARTY = (
-    "numpy", "np", "numpy.typing", "numba", "mujoco", "gymnasium", "gym", "scipy", "sklearn",
-    "torch", "stable_baselines3", "ray", "matplotlib", "statsmodels", "tqdm", "dtaidistance",
-    "imageio", "moviepy",
-    "collections", "collections.abc", "typing", "types", "pathlib", "os", "argparse",
-    "concurrent", "multiprocessing", "dataclasses", "enum", "io", "subprocess", "threading",
-    "json", "csv", "random", "datetime", "abc", "contextlib", "numbers",
+    "numpy", "np", "numba", "mujoco", "gymnasium", "gym", "scipy", "sklearn", "torch",
+    "stable_baselines3", "ray", "matplotlib", "statsmodels", "tqdm", "dtaidistance",
+    "collections", "typing", "types", "pathlib", "os", "argparse", "concurrent",
+    "multiprocessing", "subprocess", "threading", "io",
 )
-_STDLIB_BARE = (
-    "Any", "Callable", "Iterable", "Iterator", "Mapping", "Sequence", "Path", "NDArray",
-    "Ellipsis", "Generator", "Protocol", "NamedTuple", "TextIO", "IO", "Literal", "TypeVar", "ndarray",
-    "PathLike", "Namespace", "ArgumentParser", "float64", "float32", "int64", "int32",
-    "bool_", "ArrayLike", "DTypeLike", "Env", "Wrapper", "Space", "Box", "MjModel", "MjData",
-    "MjSpec", "Figure", "Axes", "Future", "Executor", "ProcessPoolExecutor", "Queue",
-    "Event", "Thread", "Lock", "Popen", "Enum", "IntEnum", "ModuleType", "TracebackType",
-    "BaseAlgorithm", "VecEnv", "VecEnvWrapper", "BaseCallback", "GMMsklearn", "Generic",
-    "Self", "ObjectRef", "SupportsFloat", "ActorHandle", "EzPickle", "VectorEnv",
-    "AutoresetMode", "Tensor", "Module", "dtype", "integer", "floating", "_SubParsersAction",
-)
+# The same types where a signature names them unqualified, as imported.
+THIRD_PARTY_BARE = ("NDArray", "Path", "AutoresetMode")
 NITPICK_IGNORE_REGEX: list[tuple[str, str]] = [] if os.environ.get("PVF_DOCS_NO_IGNORE") else [
     (r"py:.*", r"({})\..+".format("|".join(re.escape(m) for m in THIRD_PARTY))),
-    (r"py:.*", r"({})".format("|".join(re.escape(n) for n in _STDLIB_BARE))),
-    # Type aliases and TypeVars of third-party generics rendered by name.
-    (r"py:.*", r"(T|T_co|ObsType|ActType|RenderFrame|Array|FloatArray|IntArray|BoolArray)"),
+    (r"py:.*", r"({})".format("|".join(re.escape(n) for n in THIRD_PARTY_BARE))),
 ]
+# The modules' own aliases of numpy array types, shown as what they are.
+TYPE_ALIASES = {name: "numpy.typing.NDArray" for name in ("FloatArray", "IntArray", "BoolArray")}
 
 ENV_CLASS = "pvf_gym.envs.cupboard.CupboardEnv"
 
@@ -194,7 +183,7 @@ def resolve_reexport(app: Sphinx, env: Any, node: Any, contnode: Any) -> Any:
         candidates += [f"{module}.{klass}.{target}" if klass else "", f"{module}.{target}"]
     for candidate in filter(None, candidates):
         real = _runtime_target(candidate)
-        if real is None and module and "." not in target:
+        if real is None and module and "." not in target and node["reftype"] in ("data", "const"):
             # Data has no __module__: find the one documented object of that name in the
             # package the reference was written in.
             package = module.split(".")[0]
@@ -268,4 +257,5 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.add_directive("result", ResultDirective)
     app.config.nitpicky = True
     app.config.nitpick_ignore_regex = NITPICK_IGNORE_REGEX
+    app.config.autodoc_type_aliases = TYPE_ALIASES
     return {"parallel_read_safe": True, "parallel_write_safe": True}

@@ -16,7 +16,7 @@ each episode is a pure function of its spec (seeded operator, seeded env, one th
 
 The start-up of a worker (a fresh interpreter, imports, loading the compiled code, the
 first env) is paid once per worker, not per episode; every worker reports how long it took
-(:attr:`RunStats.startup_s`), so scaling figures can separate it from the episode rate.
+(``RunStats.startup_s``), so scaling figures can separate it from the episode rate.
 """
 
 from __future__ import annotations
