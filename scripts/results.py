@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import argparse
 import os
+import re
 import shlex
 import shutil
 import subprocess
@@ -132,12 +133,18 @@ def fragment(result: Result, commit: str, where: str, stdout: str) -> str:
         "",
     ]
     if result.table is not None:
-        lines += [(ROOT / result.table).read_text(encoding="utf-8").strip(), ""]
+        table = (ROOT / result.table).read_text(encoding="utf-8").strip()
+        lines += [demote_headings(table), ""]
     else:
         lines += ["```text", stdout.rstrip(), "```", ""]
     for _, image in result.figures:
         lines += [f"![{result.name}: {image}](/img/results/{image})", ""]
     return "\n".join(lines)
+
+
+def demote_headings(markdown: str) -> str:
+    """Every Markdown heading one level down, so a report sits under its page's title."""
+    return re.sub(r"^(#{1,5}) ", r"#\1 ", markdown, flags=re.MULTILINE)
 
 
 def first_table(markdown: str) -> str:
