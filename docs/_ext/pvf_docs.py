@@ -37,15 +37,13 @@ THIRD_PARTY = (
     "collections", "typing", "types", "pathlib", "os", "argparse", "concurrent",
     "multiprocessing", "subprocess", "threading", "io",
 )
-# The same types where a signature names them unqualified, as imported.
-THIRD_PARTY_BARE = ("NDArray", "Path", "AutoresetMode")
+# The same types where a signature names them unqualified, as imported, and the modules'
+# own names for numpy.typing.NDArray[...] (type aliases, which autodoc shows by name).
+THIRD_PARTY_BARE = ("NDArray", "Path", "AutoresetMode", "FloatArray", "IntArray", "BoolArray")
 NITPICK_IGNORE_REGEX: list[tuple[str, str]] = [] if os.environ.get("PVF_DOCS_NO_IGNORE") else [
     (r"py:.*", r"({})\..+".format("|".join(re.escape(m) for m in THIRD_PARTY))),
     (r"py:.*", r"({})".format("|".join(re.escape(n) for n in THIRD_PARTY_BARE))),
 ]
-# The modules' own aliases of numpy array types, shown as what they are.
-TYPE_ALIASES = {name: "numpy.typing.NDArray" for name in ("FloatArray", "IntArray", "BoolArray")}
-
 ENV_CLASS = "pvf_gym.envs.cupboard.CupboardEnv"
 
 # The packages of the API reference, one page each, every public module found at build time,
@@ -257,5 +255,4 @@ def setup(app: Sphinx) -> dict[str, Any]:
     app.add_directive("result", ResultDirective)
     app.config.nitpicky = True
     app.config.nitpick_ignore_regex = NITPICK_IGNORE_REGEX
-    app.config.autodoc_type_aliases = TYPE_ALIASES
     return {"parallel_read_safe": True, "parallel_write_safe": True}

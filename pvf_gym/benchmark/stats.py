@@ -103,7 +103,7 @@ def rank_biserial(d: np.ndarray) -> float:
 
 
 def paired_test(a: np.ndarray, b: np.ndarray, binary: bool) -> dict[str, Any]:
-    """The test of :mod:`stats`' docstring on paired samples ``a`` and ``b``."""
+    """The test of this module's docstring on paired samples ``a`` and ``b``."""
     d = b - a
     if binary:
         n01 = int(np.sum((a == 0) & (b == 1)))

@@ -33,7 +33,7 @@ def _percent(fraction: float | None) -> str:
 def summary_lines(
     res: dict[str, Any], seconds: float, workers: int, wall: float, frozen: bool, tank: bool
 ) -> list[str]:
-    """The printed summary of a ``pvf stability`` result ``res`` (see :func:`run_stability`)."""
+    """The printed summary of a ``pvf stability`` result ``res`` (see :func:`~pvf_gym.stability.report.run_stability`)."""
     n = res["trials"]
     converged = ", ".join(
         count(k, "trial") + (" at no guide" if name == "none" else f" on '{name}'")
