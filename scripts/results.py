@@ -132,13 +132,13 @@ def fragment(result: Result, commit: str, where: str, stdout: str) -> str:
         f"Written by `{shlex.join(result.command)}` at commit `{commit}` on {where}.",
         "",
     ]
+    for _, image in result.figures:
+        lines += [f"![{result.name}: {image}](/img/results/{image})", ""]
     if result.table is not None:
         table = (ROOT / result.table).read_text(encoding="utf-8").strip()
         lines += [demote_headings(table), ""]
     else:
         lines += ["```text", stdout.rstrip(), "```", ""]
-    for _, image in result.figures:
-        lines += [f"![{result.name}: {image}](/img/results/{image})", ""]
     return "\n".join(lines)
 
 
