@@ -70,7 +70,7 @@ class NativeVecEnv(VecEnv):
         self.modes = [first.assistance] * num_envs
 
     def reset(self) -> np.ndarray:
-        """Reset every copy with the seeds given to :meth:`seed` (then forgotten, as in SB3)."""
+        """Reset every copy with the seeds given to ``seed()`` (then forgotten, as in SB3)."""
         seeds = [s if s is None else int(s) for s in self._seeds]
         options = dict(self._options[0]) if self._options and self._options[0] else {}
         if self.limited:
