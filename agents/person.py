@@ -283,7 +283,7 @@ class Person:
     Read-only attributes: :attr:`intent` (the task the person means now), :attr:`route` (the
     current plan's via points), :attr:`give` (how far the plan has given way to the guide),
     :attr:`planned_point` (where the arm pulled toward at the last
-    step, after giving way), :attr:`params`.
+    step, after giving way), ``params``.
     """
 
     def __init__(

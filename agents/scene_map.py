@@ -1,7 +1,7 @@
 """What a person sees of a scene: its obstacles as boxes, and where each compartment opens.
 
 A person planning a reach knows the furniture, not the guides. This module reads that
-knowledge from any scene that meets :data:`pvf_gym.scene.SCENE_CONTRACT`: every geom the
+knowledge from any scene that meets ``pvf_gym.scene.SCENE_CONTRACT``: every geom the
 robot can touch (``conaffinity != 0``) becomes an oriented box (its own box, or the
 bounding box MuJoCo computes for any other shape), the held object's offset from the wrist
 comes from the ``home`` keyframe, and the direction in which a goal can be entered is found

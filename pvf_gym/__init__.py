@@ -3,7 +3,7 @@
 Importing the package registers ``pvf_gym/Cupboard-v0`` with Gymnasium, so both
 ``gym.make("pvf_gym/Cupboard-v0")`` (after ``import pvf_gym``) and
 ``gym.make("pvf_gym:pvf_gym/Cupboard-v0")`` work. It registers the other shipped scenes
-too, each the same env with its own scene file and guides (:data:`SCENE_ENVS`):
+too, each the same env with its own scene file and guides (``SCENE_ENVS``):
 ``pvf_gym/CupboardThree-v0`` (the iiwa before a three-shelf cupboard),
 ``pvf_gym/CupboardArm6-v0`` (a 6-DoF arm with the UR5e's kinematics) and
 ``pvf_gym/Fork-v0`` (three guides that share their first third, goals close together:

@@ -26,7 +26,7 @@ _INTERNAL = tuple(
 
 def user_stacklevel(skip: int = 1) -> int:
     """The ``stacklevel`` at which ``warnings.warn``, called ``skip`` frames below the
-    caller of this function, names the first frame outside :data:`_INTERNAL`."""
+    caller of this function, names the first frame outside ``_INTERNAL``."""
     frame = sys._getframe(skip + 1)
     level = 1
     while frame is not None and frame.f_code.co_filename.startswith(_INTERNAL):

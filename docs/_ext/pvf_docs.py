@@ -49,7 +49,7 @@ ENV_CLASS = "pvf_gym.envs.cupboard.CupboardEnv"
 # The packages of the API reference, one page each, every public module found at build time,
 # so modules added later appear without editing the site. The CLI has its own page.
 API_PACKAGES = (
-    "pvf_gym", "pvf_gym.control", "pvf_gym.guides", "pvf_gym.scene", "pvf_gym.envs",
+    "pvf_gym", "pvf_gym.assist", "pvf_gym.control", "pvf_gym.guides", "pvf_gym.scene", "pvf_gym.envs",
     "pvf_gym.benchmark", "pvf_gym.stability", "pvf_gym.cli", "agents",
 )
 

@@ -44,7 +44,7 @@ ARBITRATIONS = ("timid", "aggressive")
 
 
 def check(params: Mapping[str, float | str]) -> None:
-    """β > 0, ramp in (0, 1), arbitration one of :data:`ARBITRATIONS`."""
+    """β > 0, ramp in (0, 1), arbitration one of ``ARBITRATIONS``."""
     beta, ramp = float(params["beta"]), float(params["ramp"])
     if not (math.isfinite(beta) and beta > 0.0):
         raise ValueError(f"beta={beta!r} must be a finite number > 0 (1/m)")

@@ -1,4 +1,4 @@
-"""The built-in methods in plain numpy, dispatched by code: the reference of :mod:`.compiled`.
+"""The built-in methods in plain numpy, dispatched by code: the reference of :mod:`pvf_gym.assist.compiled`.
 
 Each method's reference is assembled from the small functions of its own module, which hold
 one equation each; ``tests/test_assist.py`` holds the compiled forms equal to these to
@@ -17,7 +17,7 @@ def reference_weigh(
     code: int, params: FloatArray, state: FloatArray, fresh: bool, dt: float,
     maha: FloatArray, eps_sq: FloatArray, phases: FloatArray, xd: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
-    """(q, w) of the method ``code``; advances ``state`` in place, as :func:`compiled.weigh`."""
+    """(q, w) of the method ``code``; advances ``state`` in place, as :func:`pvf_gym.assist.compiled.weigh`."""
     if code == PAPER:
         return paper.reference(maha)
     if code == HARD:

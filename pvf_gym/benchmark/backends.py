@@ -91,7 +91,7 @@ class EpisodeFailure:
 class EpisodeError(RuntimeError):
     """An episode raised inside a worker: :meth:`EpisodeFailure.describe` plus where the
     finished episodes are. A user's error (their operator, their env kwargs), reported on one
-    line; :attr:`failure` keeps the worker's traceback for ``--debug``."""
+    line; ``failure`` keeps the worker's traceback for ``--debug``."""
 
     def __init__(self, failure: EpisodeFailure, kept: str | None = None) -> None:
         self.failure = failure

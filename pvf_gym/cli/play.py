@@ -31,7 +31,7 @@ from pvf_gym.control import ASSISTANCE_MODES
 DEVICES = ("mouse", "keyboard")
 MODE_TEXT = {"none": "none", "single": "the task's", "multi": "all"}
 """The overlay's ``guides`` line per mode block. Status values stay short (at most
-:data:`STATUS_WIDTH` characters): the panel widens with its longest line, and at 853 px a
+``STATUS_WIDTH`` characters): the panel widens with its longest line, and at 853 px a
 longer one ran under the centred prompt ("2/3: the task's guide" was clipped)."""
 STATUS_WIDTH = 10
 RESULT_SECONDS = 1.5
