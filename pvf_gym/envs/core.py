@@ -163,7 +163,7 @@ def new_buffers(n: int, n_guides: int, weights: RewardWeights) -> StepBuffers:
     )  # fmt: skip
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def clip_action(i: int, b: StepBuffers) -> None:
     """Clip copy i's action to [-1, 1], scale it to newtons into ``force``, ‖a‖² into ``effort``."""
     a0 = min(max(b.actions[i, 0], -1.0), 1.0)
@@ -176,7 +176,7 @@ def clip_action(i: int, b: StepBuffers) -> None:
     b.effort[i] = a0 * a0 + a1 * a1 + a2 * a2
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def observe_row(i: int, item: BatchItem, b: StepBuffers) -> None:
     """Observe copy i's current state into its rows: observation, positions, guides, scalars."""
     v = item.observe_args
@@ -207,7 +207,7 @@ def observe_row(i: int, item: BatchItem, b: StepBuffers) -> None:
     s[i, S_SATURATED] = out.vector[V_SATURATED]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def finish_row(i: int, error: bool, b: StepBuffers) -> None:
     """Progress, success and the reward terms of copy i (the env's Rewards section).
 
@@ -227,7 +227,7 @@ def finish_row(i: int, error: bool, b: StepBuffers) -> None:
     rw[i, R_TOTAL] = 0.0 + rw[i, R_PROGRESS] + rw[i, R_SUCCESS] + rw[i, R_COLLISION] + rw[i, R_EFFORT]
 
 
-@njit(cache=True, nogil=True, error_model="numpy")
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def after_physics(
     i: int, item: BatchItem, new: int, touched: bool, total: int, b: StepBuffers
 ) -> None:
@@ -249,8 +249,13 @@ def after_physics(
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def step_batch(items: Any, lo: int, hi: int, n_steps: int, b: StepBuffers) -> None:
-    """Step the active copies ``lo`` to ``hi - 1`` for ``n_steps`` physics steps each."""
+def step_batch(items: Any, lo: int, hi: int, n_steps: int, b: StepBuffers) -> int:
+    """Step the active copies ``lo`` to ``hi - 1`` for ``n_steps`` physics steps each.
+
+    Returns how many of them hit a physics error, so the caller's common path (none did)
+    costs no array operation.
+    """
+    errors = 0
     for i in range(lo, hi):
         if not b.active[i]:
             continue
@@ -263,6 +268,9 @@ def step_batch(items: Any, lo: int, hi: int, n_steps: int, b: StepBuffers) -> No
             n_steps, mj, io, packed, params, robot, guides, state, out, work
         )
         after_physics(i, item, new, touched, total, b)
+        if b.error[i]:
+            errors += 1
+    return errors
 
 
 @njit(cache=True, error_model="numpy")
@@ -302,6 +310,9 @@ def recover_row(i: int, item: BatchItem, warnings: int, b: StepBuffers) -> None:
     finish_row(i, True, b)
 
 
+_NO_ERRORS = np.zeros(0, np.intp)
+
+
 def _slices(n: int, k: int) -> list[tuple[int, int]]:
     """``k`` contiguous slices of ``n`` copies, as even as they come."""
     edges = np.linspace(0, n, k + 1).round().astype(int)
@@ -333,11 +344,20 @@ class StepCore:
         self.task = np.full(n, tasks[0], dtype=object)
         self.goal = np.zeros((n, 3))
         self.warning_texts = np.full(n, "", dtype=object)
+        b = self.buffers
+        # Each copy's rows of the info buffers as views, made once: info(i) copies them.
+        self._rows = [
+            (b.ee[i], self.goal[i], b.probs[i], b.applied[i], b.phases[i], b.force[i],
+             b.assist[i], b.obj[i], b.scalars[i], b.rewards[i])
+            for i in range(n)
+        ]  # fmt: skip
         self._items = {t: [c.kernel_arguments(t) for c in self.copies] for t in tasks}
         self._current = [self._items[tasks[0]][i] for i in range(n)]
         self._compiled = np.array([c.compiled for c in self.copies], dtype=np.bool_)
         self._python_rows = np.flatnonzero(~self._compiled)
         self._catcher = WarningCatcher()
+        self._all_active = True
+        self._texts_set = False
         self._kernel: Any = None
         if self._compiled.all():
             self._batch = List(self._current)
@@ -372,10 +392,17 @@ class StepCore:
         from home and report it (see :func:`recover_row`).
         """
         b = self.buffers
-        if active is None:
-            b.active[:] = 1
-        else:
+        # The common path (every copy active, no physics error) runs no array operation:
+        # on this project's machines one small numpy call costs about a microsecond.
+        if active is not None:
             b.active[:] = active
+            self._all_active = False
+        elif not self._all_active:
+            b.active[:] = 1
+            self._all_active = True
+        if self._texts_set:
+            self.warning_texts[:] = ""
+            self._texts_set = False
         with self._catcher:
             if self._kernel is not None:
                 k = self.threads.next()
@@ -385,17 +412,20 @@ class StepCore:
                     self._pool.submit(self._kernel, self._batch, lo, hi, n_steps, b)
                     for lo, hi in slices[1:]
                 ] if self._pool is not None else []  # fmt: skip
-                self._kernel(self._batch, *slices[0], n_steps, b)
+                n_errors = self._kernel(self._batch, *slices[0], n_steps, b)
                 for done in pending:
-                    done.result()
+                    n_errors += done.result()
                 self.threads.record(k, time.perf_counter() - start)
             else:
                 for i in range(self.n):
                     if b.active[i]:
                         self._step_in_python(i)
+                n_errors = int(np.count_nonzero(b.error & (b.active != 0)))
         text = self._catcher.take()
+        if not n_errors:
+            return _NO_ERRORS
         errors = np.flatnonzero(b.error & (b.active != 0))
-        self.warning_texts[:] = ""
+        self._texts_set = True
         for i in errors:
             # One error in the batch: the warning hook's text is that copy's; more than one:
             # each copy's own counters in MuJoCo's words.
@@ -436,20 +466,21 @@ class StepCore:
                 "torque_saturated": s[:, S_SATURATED] != 0.0,
                 **{key: rw[:, c].copy() for c, key in enumerate(REWARD_KEYS)},
             }  # fmt: skip
-        row = s[i].tolist()
-        rewards = rw[i].tolist()
+        ee, goal, probs, applied, phases, force, assist, obj, scalars, rewards = self._rows[i]
+        row = scalars.tolist()
+        r = rewards.tolist()
         return {
-            "ee_position": b.ee[i].copy(), "goal_position": self.goal[i].copy(),
-            "task": self.task[i], "tracking_error": row[S_TRACKING],
-            "collision": bool(b.collided[i]), "n_collisions": int(b.n_collisions[i]),
-            "guide_probabilities": b.probs[i].copy(), "guide_weights": b.applied[i].copy(),
-            "guide_phases": b.phases[i].copy(), "operator_force": b.force[i].copy(),
-            "assistance_force": b.assist[i].copy(), "success": bool(b.success[i]),
-            "lyapunov": row[S_LYAPUNOV], "energy": row[S_ENERGY], "tank_energy": row[S_TANK],
+            "ee_position": ee.copy(), "goal_position": goal.copy(), "task": self.task[i],
+            "tracking_error": row[S_TRACKING], "collision": bool(b.collided[i]),
+            "n_collisions": int(b.n_collisions[i]), "guide_probabilities": probs.copy(),
+            "guide_weights": applied.copy(), "guide_phases": phases.copy(),
+            "operator_force": force.copy(), "assistance_force": assist.copy(),
+            "success": bool(b.success[i]), "lyapunov": row[S_LYAPUNOV],
+            "energy": row[S_ENERGY], "tank_energy": row[S_TANK],
             "physics_error": bool(b.error[i]), "physics_warning": self.warning_texts[i],
-            "object_position": b.obj[i].copy(), "distance_to_goal": row[S_GOAL_DIST],
+            "object_position": obj.copy(), "distance_to_goal": row[S_GOAL_DIST],
             "torque_saturated": row[S_SATURATED] != 0.0,
-            **{key: rewards[c] for c, key in enumerate(REWARD_KEYS)},
+            **dict(zip(REWARD_KEYS, r, strict=False)),
         }  # fmt: skip
 
     def copy_from(self, other: StepCore) -> None:

@@ -392,6 +392,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         )  # fmt: skip
         # The step itself (rewards, success, counters, physics errors, info) is the core's.
         self.core = StepCore([self], self.tasks, n, weights)
+        self._obs_row = self.core.buffers.obs[0]
         # The episode counters exist only from reset on; step refuses to run before it.
         self._needs_reset = True
 
@@ -528,7 +529,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         if self.render_mode == "human":
             self.render()
         terminated = info["success"] or info["physics_error"]
-        return b.obs[0].copy(), float(b.rewards[0, R_TOTAL]), terminated, False, info
+        return self._obs_row.copy(), b.rewards[0, R_TOTAL].item(), terminated, False, info
 
     # ------------------------------------------------------------------ the step core's copy
     @property
