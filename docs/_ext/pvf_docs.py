@@ -106,9 +106,23 @@ def api_modules(package: str) -> list[str]:
     )
 
 
+def package_members(package: str) -> list[str]:
+    """The public functions and classes that ``package``'s ``__init__`` itself defines."""
+    pkg = importlib.import_module(package)
+    return sorted(
+        name for name, obj in vars(pkg).items()
+        if not name.startswith("_") and (inspect.isfunction(obj) or inspect.isclass(obj))
+        and getattr(obj, "__module__", None) == package
+    )
+
+
 def api_page(package: str) -> str:
     """reST for one package: its docstring, then each module's docstring and members."""
-    lines = [package, "=" * len(package), "", f".. automodule:: {package}", ""]
+    lines = [package, "=" * len(package), "", f".. automodule:: {package}"]
+    # Functions and classes defined in the package's own __init__ (pvf_gym.assist.resolve, ...),
+    # not those it re-exports from its modules, which their modules' sections document.
+    own = package_members(package)
+    lines += [f"   :members: {', '.join(own)}", ""] if own else [""]
     for module in api_modules(package):
         lines += [module, "-" * len(module), "", f".. automodule:: {module}",
                   "   :members:", "   :ignore-module-all:", ""]
