@@ -148,8 +148,8 @@ def test_collision_is_the_contact_sensor(tmp_path: Path) -> None:
     assert not scene.in_collision() and scene.data.ncon == 0
 
 
-def test_the_readme_states_the_contract_the_loader_checks() -> None:
+def test_the_docs_state_the_contract_the_loader_checks() -> None:
     from pvf_gym.scene import SCENE_CONTRACT
 
-    readme = (Path(__file__).resolve().parents[1] / "README.md").read_text()
-    assert SCENE_CONTRACT in readme
+    page = (Path(__file__).resolve().parents[1] / "docs" / "environment.md").read_text()
+    assert SCENE_CONTRACT in page

@@ -198,14 +198,14 @@ class EpisodeWorker:
             self.ready_at = time.time()
         return os.getpid(), self.ready_at
 
-    def _env(self, job: int, mode: str, method: str) -> Any:
+    def _env(self, job: int, mode: str, method: str = "") -> Any:
         env = self.envs.get((job, mode, method))
         if env is None:
             env = gym.make(self.env_ids[job], **make_kwargs(self.env_kwargs[job], mode, method))
             self.envs[(job, mode, method)] = env
         return env
 
-    def _operator(self, name: str, job: int, mode: str, method: str) -> Any:
+    def _operator(self, name: str, job: int, mode: str, method: str = "") -> Any:
         op = self.ops.get((name, job))
         if op is None:
             op = self.specs[name].build()

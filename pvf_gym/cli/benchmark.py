@@ -9,6 +9,7 @@ import math
 import os
 import sys
 import time
+import warnings
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
@@ -425,7 +426,16 @@ def _usage_error(message: str) -> NoReturn:
 
 
 def run(args: argparse.Namespace) -> int:
-    """Validate everything, run (or resume) the design, write and print the reports."""
+    """Validate everything, run (or resume) the design, write and print the reports.
+
+    The warning filters this run sets (see :func:`_run`) are restored when it returns.
+    """
+    with warnings.catch_warnings():
+        return _run(args)
+
+
+def _run(args: argparse.Namespace) -> int:
+    """:func:`run`'s body."""
     from pvf_gym.benchmark.outputs import write_outputs
     from pvf_gym.benchmark.runner import write_json
 
@@ -438,11 +448,15 @@ def run(args: argparse.Namespace) -> int:
     except ValueError as exc:
         _usage_error(str(exc))
     from pvf_gym.benchmark.runner import check_env, check_operators_on_env
+    from pvf_gym.envs.tasks import GuideNamingWarning
 
     scene_tasks: dict[str, tuple[str, ...]] = {}
     try:
         for env_id in env_ids:
             scene_tasks[env_id] = check_env(env_kwargs, modes[0], env_id, methods[0])
+            # The first env showed the user any warning about their library; every env
+            # built after it in this run (checks, in-process episodes) is of the same library.
+            warnings.filterwarnings("ignore", category=GuideNamingWarning)
             for method in methods if "multi" in modes else ():
                 check_env(env_kwargs, "multi", env_id, method)
     except ValueError as exc:

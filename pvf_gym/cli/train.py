@@ -80,7 +80,7 @@ def add_parser(sub: Any) -> None:
     p.add_argument(
         "--vec-env", choices=("subproc", "dummy", "native"), default="subproc",
         help="subproc (default), dummy, or native: the batched compiled vector env "
-        "(pvf_gym.envs.vector; not with --modes)",
+        "(pvf_gym.envs.vector; with --modes each copy draws its mode and acts under the limits)",
     )  # fmt: skip
     p.add_argument(
         "--normalize",
