@@ -428,7 +428,7 @@ def _usage_error(message: str) -> NoReturn:
 def run(args: argparse.Namespace) -> int:
     """Validate everything, run (or resume) the design, write and print the reports.
 
-    The warning filters this run sets (see :func:`_run`) are restored when it returns.
+    The warning filters this run sets (in ``_run``) are restored when it returns.
     """
     with warnings.catch_warnings():
         return _run(args)
