@@ -324,9 +324,9 @@ def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
     )
     fns = [factory] * n_envs
     if kind == "native":
-        from agents.vector import native_vec_env
+        from agents.vector import NativeVecEnv
 
-        native = native_vec_env(
+        native = NativeVecEnv(
             n_envs, config.env_kwargs, config.max_episode_steps, config.modes,
             config.limits(), config.mode_weights,
         )  # fmt: skip

@@ -163,14 +163,3 @@ def _final_row(
     row["TimeLimit.truncated"] = bool(truncated[i] and not terminated[i])
     return row
 
-
-def native_vec_env(
-    num_envs: int,
-    env_kwargs: dict[str, Any],
-    max_episode_steps: int | None,
-    modes: list[str] | None = None,
-    limits: Limits | None = None,
-    mode_weights: list[float] | None = None,
-) -> NativeVecEnv:
-    """The training vector env of ``pvf train --vec-env native`` (see the module docstring)."""
-    return NativeVecEnv(num_envs, env_kwargs, max_episode_steps, modes, limits, mode_weights)

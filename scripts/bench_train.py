@@ -52,9 +52,9 @@ def train_fps(env_id: str, timesteps: int, n_envs: int, vec_env: str, seed: int)
 
     fns = [functools.partial(_make, env_id)] * n_envs
     if vec_env == "native" and env_id == pvf_gym.ENV_ID:
-        from agents.vector import native_vec_env
+        from agents.vector import NativeVecEnv
 
-        venv = native_vec_env(n_envs, {}, pvf_gym.MAX_EPISODE_STEPS)
+        venv = NativeVecEnv(n_envs, {}, pvf_gym.MAX_EPISODE_STEPS)
     elif vec_env in ("subproc", "native"):
         venv = SubprocVecEnv(fns)
     else:

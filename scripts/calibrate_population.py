@@ -167,7 +167,28 @@ def _user_episodes(job: tuple[dict[str, Any], str, int, int, int]) -> list[tuple
     return out
 
 
-class Evaluator:
+class _Fit:
+    """What both fits share: the worker pool, the loss against the paper and the log."""
+
+    pool: Any
+    history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]]
+
+    def log(self, params: dict[str, float], fitted: dict[tuple[str, str], float], digits: int) -> float:
+        """The relative squared error of ``fitted`` against ``TARGETS``, logged and printed."""
+        loss = float(sum(((fitted[k] - v) / v) ** 2 for k, v in TARGETS.items()))
+        self.history.append((params, fitted, loss))
+        shown = " ".join(f"{k}={v:.{digits}f}" for k, v in params.items())
+        print(f"  eval {len(self.history):3d}: {shown}  loss={loss:.4f}", flush=True)
+        return loss
+
+    def close(self) -> None:
+        """Stop the worker processes."""
+        if self.pool is not None:
+            self.pool.close()
+            self.pool.join()
+
+
+class Evaluator(_Fit):
     """The unassisted means of a candidate population, with a log of every evaluation.
 
     Stratified by style: ``users`` people of each style, and the population's mean is the
@@ -209,18 +230,7 @@ class Evaluator:
             k: float(np.clip(np.exp(x), *SCALE_BOUNDS[k]))
             for k, x in zip(SCALES, log_scales, strict=True)
         }
-        fitted = self.means(scaled_spec(scales))
-        loss = float(sum(((fitted[k] - v) / v) ** 2 for k, v in TARGETS.items()))
-        self.history.append((scales, fitted, loss))
-        shown = " ".join(f"{k}={v:.3f}" for k, v in scales.items())
-        print(f"  eval {len(self.history):3d}: {shown}  loss={loss:.4f}", flush=True)
-        return loss
-
-    def close(self) -> None:
-        """Stop the worker processes."""
-        if self.pool is not None:
-            self.pool.close()
-            self.pool.join()
+        return self.log(scales, self.means(scaled_spec(scales)), 3)
 
 
 def fit_table(fitted: dict[tuple[str, str], float]) -> str:
@@ -282,7 +292,7 @@ def _person_episodes(
     return out
 
 
-class PeopleEvaluator:
+class PeopleEvaluator(_Fit):
     """Mean time and error per shelf and mode of ``users`` people, with every evaluation logged."""
 
     def __init__(self, users: int, episodes: int, workers: int) -> None:
@@ -311,17 +321,7 @@ class PeopleEvaluator:
         ranges = people_ranges(centres)
         got = self.means(ranges)
         fitted = {(s, m): got[(s, "none", m)] for (s, m) in TARGETS}
-        loss = float(sum(((fitted[k] - v) / v) ** 2 for k, v in TARGETS.items()))
-        self.history.append((centres, fitted, loss))
-        shown = " ".join(f"{k}={v:.4f}" for k, v in centres.items())
-        print(f"  eval {len(self.history):3d}: {shown}  loss={loss:.4f}", flush=True)
-        return loss
-
-    def close(self) -> None:
-        """Stop the worker processes."""
-        if self.pool is not None:
-            self.pool.close()
-            self.pool.join()
+        return self.log(centres, fitted, 4)
 
 
 def paper_value(shelf: str, mode: str, measure: str) -> float:
