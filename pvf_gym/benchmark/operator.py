@@ -21,6 +21,7 @@ change the force in newtons any of them applies.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -54,6 +55,83 @@ def bind_operator(operator: Any, env: Any) -> None:
     bind = getattr(operator, "bind", None)
     if callable(bind):
         bind(env)
+
+
+@runtime_checkable
+class BatchOperator(Protocol):
+    """An operator that acts for many copies of the env at once (``pvf benchmark --batch``).
+
+    ``act_batch(obs, infos)`` replaces n calls of ``__call__``: ``obs`` is (n, obs_dim),
+    one row per copy, and ``infos`` the info of Gymnasium's vector envs (each key of the
+    single env's ``info`` as an array over the n copies, e.g. ``infos["task"][k]``). It
+    returns the n actions, (n, 3). Row k is the same copy on every call of a batch; the rows
+    of copies whose episode is over still come (their actions are not used).
+
+    One operator drives all n copies, so what it keeps per episode it keeps per row. New
+    episodes are announced by ``reset_batch(seeds, mask)``: row k starts a new episode with
+    ``seeds[k]`` where ``mask[k]`` (the shape of the vector env's ``reset_mask``); an operator
+    without ``reset_batch`` has its ``reset(seed)`` called for each new episode instead,
+    which is right only for an operator without per-episode state. An operator whose
+    person can change their mind reports it per row through ``intents`` (a sequence of n
+    task names, None for a row that means its episode's task), as ``intent`` does for one.
+
+    For the benchmark's files to be the same bytes at any batch size, row k's action must
+    not depend on the other rows: elementwise numpy is (norms written out, not reduced by a
+    BLAS call), batched torch inference is not unless its shape is fixed.
+    """
+
+    def act_batch(
+        self, obs: NDArray[np.float32], infos: dict[str, Any]
+    ) -> NDArray[np.float32]:
+        """The (n, 3) actions for the (n, obs_dim) observations of n copies."""
+        ...
+
+
+def has_batch(operator: Any) -> bool:
+    """Whether ``operator`` acts on batches (has a callable ``act_batch``)."""
+    return callable(getattr(operator, "act_batch", None))
+
+
+def reset_rows(operator: Any, seeds: Sequence[int | None], mask: NDArray[np.bool_]) -> None:
+    """Start new episodes in the rows of ``mask`` of a batch operator (see :class:`BatchOperator`).
+
+    ``reset_batch(seeds, mask)`` if the operator has it, else ``reset(seed)`` once per row.
+    """
+    reset_batch = getattr(operator, "reset_batch", None)
+    if callable(reset_batch):
+        reset_batch(list(seeds), mask)
+        return
+    for k in np.flatnonzero(mask):
+        operator.reset(seed=seeds[int(k)])
+
+
+def batch_intents(operator: Any, n: int) -> list[str | None]:
+    """The n rows' ``intents`` of a batch operator, None for each row if it reports none."""
+    intents = getattr(operator, "intents", None)
+    if intents is None:
+        return [None] * n
+    rows = list(intents)
+    if len(rows) != n:
+        raise ValueError(f"intents has {len(rows)} entries for a batch of {n} copies")
+    return rows
+
+
+def stack_infos(infos: Sequence[dict[str, Any]]) -> dict[str, Any]:
+    """Single-env info dicts as one vector-env info (each key an array over them).
+
+    What :meth:`BatchOperator.act_batch` takes, built from copies stepped one by one (the
+    operator check, and tests).
+    """
+    out: dict[str, Any] = {}
+    for key in infos[0]:
+        values = [info[key] for info in infos]
+        if isinstance(values[0], np.ndarray):
+            out[key] = np.stack(values)
+        elif isinstance(values[0], str) or values[0] is None:
+            out[key] = np.array(values, dtype=object)
+        else:
+            out[key] = np.array(values)
+    return out
 
 
 class OperatorError(ValueError):
@@ -104,15 +182,42 @@ def check_operator(name: str, build: Any, env: Any | None = None, task: str | No
             f"operator {name!r}: the first step on a reset env raised {_one_line(exc)}"
         ) from exc
     shape = env.action_space.shape
+    _check_action(name, action, shape, "its action")
+    if has_batch(operator):
+        _check_batch(name, operator, obs, info, shape)
+    return operator
+
+
+def _check_action(name: str, action: Any, shape: tuple[int, ...], what: str) -> None:
+    """An OperatorError unless ``action`` is a finite array of ``shape``."""
     try:
         array = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise OperatorError(
-            f"operator {name!r}: its action {action!r} is not an array of numbers"
-        ) from exc
+        raise OperatorError(f"operator {name!r}: {what} {action!r} is not an array of numbers") from exc
     if array.shape != shape or not np.all(np.isfinite(array)):
         raise OperatorError(
-            f"operator {name!r}: its action must be a finite array of shape {shape}, "
+            f"operator {name!r}: {what} must be a finite array of shape {shape}, "
             f"got {array.tolist()!r}"
         )
-    return operator
+
+
+BATCH_CHECK_ROWS = 2
+"""Rows of the batch :func:`check_operator` gives ``act_batch``: more than one, so an
+operator that returns one action for the whole batch fails."""
+
+
+def _check_batch(
+    name: str, operator: Any, obs: NDArray[np.float32], info: dict[str, Any], shape: tuple[int, ...]
+) -> None:
+    """``reset_batch`` (or ``reset``) and one ``act_batch`` on the reset copy, repeated in rows."""
+    n = BATCH_CHECK_ROWS
+    rows = np.repeat(np.asarray(obs)[None], n, axis=0)
+    try:
+        reset_rows(operator, list(range(n)), np.ones(n, np.bool_))
+        actions = operator.act_batch(rows, stack_infos([info] * n))
+        batch_intents(operator, n)
+    except Exception as exc:  # noqa: BLE001 - any error of user code is reported, not raised
+        raise OperatorError(
+            f"operator {name!r}: act_batch on {n} reset copies raised {_one_line(exc)}"
+        ) from exc
+    _check_action(name, actions, (n, *shape), f"act_batch on {n} copies: its actions")
