@@ -40,17 +40,27 @@ def fibonacci_sphere(n: int) -> FloatArray:
     return np.column_stack([r * np.cos(phi), r * np.sin(phi), z])
 
 
-def segment_hits_boxes(
+def segments_hit_boxes(
     a: FloatArray, b: FloatArray, centers: FloatArray, rotations: FloatArray, halves: FloatArray
-) -> bool:
-    """Whether the segment a→b meets any of the oriented boxes (slab test, all boxes at once).
+) -> NDArray[np.bool_]:
+    """Which of the segments a[s]→b[s] meet any of the oriented boxes (slab test), (S,) bool.
 
-    ``centers`` (B, 3), ``rotations`` (B, 3, 3) box-to-world, ``halves`` (B, 3) half sizes.
+    ``a``, ``b`` (S, 3); ``centers`` (B, 3), ``rotations`` (B, 3, 3) box-to-world, ``halves``
+    (B, 3) half sizes. All S × B pairs at once: a person's planning casts hundreds of rays
+    and candidate segments, and one array operation per step of the slab test is what makes
+    it cheap. The change to box coordinates is written out (no BLAS reduction), so a
+    segment's answer does not depend on which other segments share the call.
     """
+    a = np.asarray(a, dtype=np.float64).reshape(-1, 3)
+    b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
     if len(centers) == 0:
-        return False
-    la = np.einsum("bji,bj->bi", rotations, a - centers)
-    lb = np.einsum("bji,bj->bi", rotations, b - centers)
+        return np.zeros(len(a), dtype=np.bool_)
+    ra = a[:, None, :] - centers[None]
+    rb = b[:, None, :] - centers[None]
+    la = ra[..., 0:1] * rotations[None, :, 0] + ra[..., 1:2] * rotations[None, :, 1]
+    la = la + ra[..., 2:3] * rotations[None, :, 2]
+    lb = rb[..., 0:1] * rotations[None, :, 0] + rb[..., 1:2] * rotations[None, :, 1]
+    lb = lb + rb[..., 2:3] * rotations[None, :, 2]
     d = lb - la
     small = np.abs(d) < 1e-12
     safe = np.where(small, 1.0, d)
@@ -59,10 +69,17 @@ def segment_hits_boxes(
     lo = np.where(small, -np.inf, np.minimum(t1, t2))
     hi = np.where(small, np.inf, np.maximum(t1, t2))
     outside = small & (np.abs(la) > halves)
-    t_in = lo.max(axis=1)
-    t_out = hi.min(axis=1)
-    hit = (t_in <= t_out) & (t_out >= 0.0) & (t_in <= 1.0) & ~outside.any(axis=1)
-    return bool(hit.any())
+    t_in = lo.max(axis=2)
+    t_out = hi.min(axis=2)
+    hit = (t_in <= t_out) & (t_out >= 0.0) & (t_in <= 1.0) & ~outside.any(axis=2)
+    return np.asarray(hit.any(axis=1))
+
+
+def segment_hits_boxes(
+    a: FloatArray, b: FloatArray, centers: FloatArray, rotations: FloatArray, halves: FloatArray
+) -> bool:
+    """Whether the segment a→b meets any of the oriented boxes: :func:`segments_hit_boxes` of one."""
+    return bool(segments_hit_boxes(a[None], b[None], centers, rotations, halves)[0])
 
 
 @dataclass(frozen=True)

@@ -69,17 +69,21 @@ def to_training_units(obs: NDArray[np.float32], scale: float) -> NDArray[np.floa
 
     ``scale`` is 1 when the env is the one the model was trained in; the observation is then
     returned unchanged (the same object), so nothing differs from an unbound operator.
+    Works on one observation (15,) or on rows of them (n, 15), elementwise.
     """
     if scale == 1.0:
         return obs
     out = np.array(obs, dtype=np.float32, copy=True)
-    out[OBS_FORCE] *= np.float32(scale)
+    out[..., OBS_FORCE] *= np.float32(scale)
     return out
 
 
 def to_env_units(action: NDArray[np.float32], scale: float) -> NDArray[np.float32]:
     """An action in the training env's units as one of the env driven: times training / env
-    max_force, clipped to the env's box (the force in newtons is kept where the box allows)."""
+    max_force, clipped to the env's box (the force in newtons is kept where the box allows).
+
+    Works on one action (3,) or on rows of them (n, 3), elementwise.
+    """
     if scale == 1.0:
         return action
     return np.clip(np.asarray(action, dtype=np.float64) * scale, -1.0, 1.0).astype(np.float32)

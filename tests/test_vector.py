@@ -169,6 +169,35 @@ def test_reset_mask_resets_only_the_masked_copies() -> None:
         native.reset(options={"reset_mask": np.zeros(2, np.bool_)})
 
 
+def test_disabled_autoreset_holds_finished_copies_until_reset() -> None:
+    """Autoreset off: a copy that finished is not stepped (state, obs kept, reward 0) until reset."""
+    native = _native(2, autoreset_mode=AutoresetMode.DISABLED, max_episode_steps=3)
+    single = gym.make(pvf_gym.ENV_ID)
+    native.reset(seed=[5, 6])
+    single.reset(seed=6)
+    push = np.full((2, 3), 0.4, np.float32)
+    for _ in range(2):
+        native.step(push)
+        single.step(push[1])
+    native.reset(seed=[None, 6], options={"reset_mask": np.array([False, True])})
+    single.reset(seed=6)
+    single.step(push[1])
+    obs, _, _, truncated, _ = native.step(push)  # copy 0's third step: it truncates
+    assert truncated.tolist() == [True, False]
+    envs = native.unwrapped.envs
+    held_time, held_obs = envs[0].data.time, obs[0].copy()
+    for _ in range(2):
+        obs, rewards, _, truncated, info = native.step(push)
+        expected = single.step(push[1])
+        assert envs[0].data.time == held_time, "a held copy was stepped"
+        assert np.array_equal(obs[0], held_obs) and rewards[0] == 0.0 and truncated[0]
+        assert np.array_equal(obs[1], expected[0]) and rewards[1] == expected[1]
+    assert truncated[1], "copy 1 truncates after its own three steps"
+    obs, _ = native.reset(seed=[7, None], options={"reset_mask": np.array([True, False])})
+    moved = native.step(push)[0]
+    assert not np.array_equal(moved[0], obs[0]), "a reset copy steps again"
+
+
 class _PlainGuides:
     """A user's own GuideSet (no compiled form), delegating to a built-in one."""
 

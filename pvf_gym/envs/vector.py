@@ -19,7 +19,11 @@ those of N single envs stepped alone (``tests/test_vector.py`` holds them equal 
 * ``SAME_STEP``: a finished copy is reset within the same step, its last observation and
   info under ``final_obs`` and ``final_info`` (the SB3 adapter :mod:`agents.vector` uses it);
 * ``DISABLED``: nothing resets by itself; reset finished copies with
-  ``reset(options={"reset_mask": mask})`` (Gymnasium's partial reset).
+  ``reset(options={"reset_mask": mask})`` (Gymnasium's partial reset). Until then a
+  finished copy is held: it is not stepped (no physics is spent on it, its action is not
+  read), its observation and info stay those of its last step, its reward is 0 and its
+  ``terminated``/``truncated`` stay as they ended. The benchmark's batched runner relies on
+  it to refill copies as their episodes end.
 
 Truncation comes after ``max_episode_steps`` steps (500 from the registration), as the
 single env's ``TimeLimit`` does.
@@ -235,10 +239,11 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         act = np.asarray(actions, dtype=np.float64)
         if act.shape != (self.num_envs, 3):
             raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {act.shape}")
-        # Next-step autoreset: the copies that finished last step are reset, not stepped.
-        resetting = self._done.copy() if self.autoreset_mode == AutoresetMode.NEXT_STEP else None
-        partial = resetting is not None and bool(resetting.any())
-        stepping = ~resetting if partial else self._all
+        # The copies that finished at an earlier step are not stepped: next-step autoreset
+        # resets them now; with autoreset disabled they are held until reset_mask resets them.
+        waiting = self._done.copy() if self.autoreset_mode != AutoresetMode.SAME_STEP else None
+        partial = waiting is not None and bool(waiting.any())
+        stepping = ~waiting if partial else self._all
         finite = np.isfinite(act).all(axis=1)
         if not finite[stepping].all():
             bad = int(np.flatnonzero(~finite & stepping)[0])
@@ -248,11 +253,14 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         b.actions[:] = act
         core.step(self.envs[0].frame_skip, stepping if partial else None)
         self._elapsed[stepping] += 1
-        if partial:
-            for i in np.flatnonzero(resetting):
+        holding = partial and self.autoreset_mode == AutoresetMode.DISABLED
+        if partial and not holding:
+            for i in np.flatnonzero(waiting):
                 self._reset_copy(int(i), None, None)
         obs = b.obs.copy()
         rewards = b.rewards[:, R_TOTAL].copy()
+        if holding:
+            rewards[waiting] = 0.0
         terminated = b.success | b.error
         truncated = (
             np.zeros(self.num_envs, np.bool_)
@@ -275,7 +283,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
                          "final_info": final_info, "_final_info": done.copy()}  # fmt: skip
                 # Gymnasium's key order: the final entries come first when copy 0 is done.
                 infos = {**final, **infos} if done[0] else {**infos, **final}
-        elif resetting is not None:
+        elif waiting is not None:
             self._done = terminated | truncated
         return obs, rewards, terminated, truncated, infos
 
