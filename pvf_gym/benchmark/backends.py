@@ -28,16 +28,18 @@ import sys
 import time
 import traceback
 import warnings
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from dataclasses import dataclass, field
 from typing import Any
 
 import gymnasium as gym
+from gymnasium.vector import AutoresetMode
 
 from pvf_gym import ENV_ID
+from pvf_gym.benchmark.batch import OperatorSet, env_group, run_batch
 from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec, make_kwargs
-from pvf_gym.benchmark.episode import run_episode
+from pvf_gym.benchmark.episode import EpisodeLog, run_episode
 from pvf_gym.benchmark.measures import episode_measures
 from pvf_gym.benchmark.operator import bind_operator
 from pvf_gym.benchmark.results import EpisodeKey
@@ -125,6 +127,11 @@ class _Watched:
         self.inside = False
         return action
 
+    @property
+    def intent(self) -> Any:
+        """The wrapped operator's ``intent``: the measures judge the guides against it."""
+        return getattr(self.operator, "intent", None)
+
 
 class BackendError(ValueError):
     """A backend that cannot be used as asked (Ray missing, a bad address): a user error."""
@@ -153,9 +160,12 @@ class EpisodeWorker:
     """The state one worker keeps for its whole life: envs and operators, built once each.
 
     ``env_kwargs`` holds one dict per job and ``env_ids`` its env id (default all
-    ``pvf_gym/Cupboard-v0``); an env is keyed by (job, mode, method), an operator by
-    (name, job): it is bound to its job's env (:func:`~.operator.bind_operator`, the env's
-    ``max_force``, ``dt`` and tasks, which the modes share) and resets with each episode's seed.
+    ``pvf_gym/Cupboard-v0``). Episodes run ``batch`` at a time through the native vector
+    env (:mod:`pvf_gym.benchmark.batch`), one per (job, env group, copies); an env id
+    without a vector entry point runs one episode at a time in its single env, keyed by
+    (job, mode, method). An operator is keyed by (name, job, copy): it is bound to its job's
+    env (:func:`~.operator.bind_operator`, the env's ``max_force``, ``dt`` and tasks, which
+    the modes share) and resets with each episode's seed; a batch operator needs only copy 0.
     ``search_path`` is the driver's current folder, put on ``sys.path`` so that a
     ``my_ops:make`` beside the user imports in a worker whose own folder is elsewhere
     (Ray starts its workers in a session folder). ``remote``: this is a worker process of
@@ -169,6 +179,7 @@ class EpisodeWorker:
         search_path: str | None = None,
         env_ids: Sequence[str] | None = None,
         remote: bool = False,
+        batch: int = 1,
     ) -> None:
         pin_threads()
         if remote:
@@ -176,11 +187,15 @@ class EpisodeWorker:
             warnings.filterwarnings("ignore", category=GuideNamingWarning)
         if search_path and search_path not in sys.path and os.path.isdir(search_path):
             sys.path.insert(0, search_path)
+        if int(batch) < 1:
+            raise ValueError(f"batch={batch!r} must be >= 1")
+        self.batch = int(batch)
         self.specs = {s.name: s for s in operators}
         self.env_kwargs = [dict(k) for k in env_kwargs]
         self.env_ids = list(env_ids) if env_ids is not None else [ENV_ID] * len(self.env_kwargs)
         self.envs: dict[tuple[int, str, str], Any] = {}
-        self.ops: dict[tuple[str, int], Any] = {}
+        self.vecs: dict[tuple[int, str, int], Any] = {}
+        self.ops: dict[tuple[str, int, int], Any] = {}
         self.ready_at = 0.0
 
     def warm_up(self, item: WorkItem) -> tuple[int, float]:
@@ -193,10 +208,13 @@ class EpisodeWorker:
         """
         if not self.ready_at:
             job, spec = item
-            self._env(job, spec.mode, spec.method)
-            self._operator(spec.user, job, spec.mode, spec.method)
+            self._operator(spec.user, job, 0)
             self.ready_at = time.time()
         return os.getpid(), self.ready_at
+
+    def vectorised(self, job: int) -> bool:
+        """Whether job ``job``'s env id has a vector entry point (else one episode at a time)."""
+        return gym.spec(self.env_ids[job]).vector_entry_point is not None
 
     def _env(self, job: int, mode: str, method: str = "") -> Any:
         env = self.envs.get((job, mode, method))
@@ -205,27 +223,96 @@ class EpisodeWorker:
             self.envs[(job, mode, method)] = env
         return env
 
-    def _operator(self, name: str, job: int, mode: str, method: str = "") -> Any:
-        op = self.ops.get((name, job))
+    def _vector(self, job: int, spec: EpisodeSpec, n: int) -> Any:
+        """The vector env of ``n`` copies for ``spec``'s env group in job ``job``."""
+        group = env_group(self.env_kwargs[job], spec.mode, spec.method)
+        vec = self.vecs.get((job, group, n))
+        if vec is None:
+            while len(self.vecs) >= MAX_VECTOR_ENVS:
+                self.vecs.pop(next(iter(self.vecs))).close()
+            kwargs = make_kwargs(self.env_kwargs[job], spec.mode, spec.method)
+            kwargs.pop("assistance")
+            vec = gym.make_vec(self.env_ids[job], num_envs=n, vectorization_mode="vector_entry_point",
+                               autoreset_mode=AutoresetMode.DISABLED, num_threads=1, **kwargs)  # fmt: skip
+            self.vecs[(job, group, n)] = vec
+        return vec
+
+    def _bind_env(self, job: int) -> Any:
+        """The env an operator of job ``job`` is bound to: any of the job's envs (same settings)."""
+        for (j, _, _), vec in self.vecs.items():
+            if j == job:
+                return vec.unwrapped.envs[0]
+        for (j, _, _), env in self.envs.items():
+            if j == job:
+                return env
+        return self._env(job, "none")
+
+    def _operator(self, name: str, job: int, copy: int) -> Any:
+        op = self.ops.get((name, job, copy))
         if op is None:
             op = self.specs[name].build()
-            bind_operator(op, self._env(job, mode, method))
-            self.ops[(name, job)] = op
+            bind_operator(op, self._bind_env(job))
+            self.ops[(name, job, copy)] = op
         return op
 
     def run(self, item: WorkItem) -> WorkResult | EpisodeFailure:
-        """Run one episode and return its row, or an :class:`EpisodeFailure` if it raised.
+        """Run one episode and return its row, or an :class:`EpisodeFailure` if it raised."""
+        return self.run_many([item])[0]
 
-        Any exception of the operator or the env (Ctrl-C aside) is caught here, in the
-        worker, with its step and traceback, so every backend reports it the same way.
+    def run_many(self, items: Sequence[WorkItem]) -> list[WorkResult | EpisodeFailure]:
+        """Run a chunk of episodes and return their rows, in the order they ended, up to a failure.
+
+        The items are taken by (job, env group, operator), in order of first appearance;
+        each such group runs ``batch`` episodes at a time (:func:`~.batch.run_batch`). Any
+        exception of the operator or the env (Ctrl-C aside) is caught here, in the worker,
+        with its step and traceback, so every backend reports it the same way.
         """
-        job, spec = item
+        results: list[WorkResult | EpisodeFailure] = []
+        for job, specs in _partitions(items, self.env_kwargs):
+            if self.vectorised(job):
+                failure = self._run_batched(job, specs, results)
+            else:
+                failure = next((f for f in (self._run_single(job, s, results) for s in specs)
+                                if f is not None), None)  # fmt: skip
+            if failure is not None:
+                results.append(failure)
+                break
+        return results
+
+    def _run_batched(
+        self, job: int, specs: list[EpisodeSpec], results: list[WorkResult | EpisodeFailure]
+    ) -> EpisodeFailure | None:
+        first = specs[0]
+        source = "env"
+        try:
+            vec = self._vector(job, first, min(self.batch, len(specs)))
+            source = "operator"
+            operators = OperatorSet(vec.unwrapped.num_envs,
+                                    lambda k: self._operator(first.user, job, k))  # fmt: skip
+        except KeyboardInterrupt:
+            raise
+        except BaseException as exc:  # noqa: BLE001 - a user's code may raise anything
+            return _failure(job, first, None, source, exc)
+
+        def finished(spec: EpisodeSpec, log: EpisodeLog) -> None:
+            results.append((job, spec.key, _row(spec, log)))
+
+        capacity = (vec.unwrapped.max_episode_steps or DEFAULT_CAPACITY) + 1
+        stop = run_batch(vec, specs, operators, finished, capacity)
+        if stop is None:
+            return None
+        return _failure(job, stop.spec, stop.step, stop.source, stop.exc)
+
+    def _run_single(
+        self, job: int, spec: EpisodeSpec, results: list[WorkResult | EpisodeFailure]
+    ) -> EpisodeFailure | None:
+        """One episode in the single env (an env id without a vector entry point)."""
         watched: _Watched | None = None
         source = "env"
         try:
             env = self._env(job, spec.mode, spec.method)
             source = "operator"
-            watched = _Watched(self._operator(spec.user, job, spec.mode, spec.method))
+            watched = _Watched(self._operator(spec.user, job, 0))
             source = "episode"
             log = run_episode(env, watched, seed=spec.seed, task=spec.task)
         except KeyboardInterrupt:
@@ -233,24 +320,64 @@ class EpisodeWorker:
         except BaseException as exc:  # noqa: BLE001 - a user's code may raise anything
             if source == "episode":
                 source = "operator" if watched is not None and watched.inside else "env"
-            return EpisodeFailure(
-                job, spec.user, spec.task, spec.mode, spec.episode, spec.seed,
-                None if watched is None else watched.step, source,
-                type(exc).__name__, str(exc),
-                "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
-            )  # fmt: skip
-        row = {"user": spec.user, "task": spec.task, "mode": spec.mode, "episode": spec.episode,
-               "seed": spec.seed, **episode_measures(log, spec.mode), "method": spec.method}  # fmt: skip
-        return job, spec.key, row
+            return _failure(job, spec, None if watched is None else watched.step, source, exc)
+        results.append((job, spec.key, _row(spec, log)))
+        return None
 
-    def run_many(self, items: Sequence[WorkItem]) -> list[WorkResult | EpisodeFailure]:
-        """Run a chunk of episodes in order (one Ray call for several), up to a failure."""
-        results: list[WorkResult | EpisodeFailure] = []
-        for item in items:
-            results.append(self.run(item))
-            if isinstance(results[-1], EpisodeFailure):
-                break
-        return results
+
+MAX_VECTOR_ENVS = 4
+"""Vector envs a worker keeps built (the most recent); older ones are closed."""
+DEFAULT_CAPACITY = 10_000
+"""Steps recorded per episode of an env id registered without ``max_episode_steps``."""
+
+
+def _partitions(
+    items: Sequence[WorkItem], env_kwargs: Sequence[dict[str, Any]]
+) -> list[tuple[int, list[EpisodeSpec]]]:
+    """``items`` split by (job, env group, operator), in order of first appearance."""
+    groups: dict[tuple[int, str, str], list[EpisodeSpec]] = {}
+    for job, spec in items:
+        key = (job, env_group(env_kwargs[job], spec.mode, spec.method), spec.user)
+        groups.setdefault(key, []).append(spec)
+    return [(key[0], specs) for key, specs in groups.items()]
+
+
+def batch_order(
+    todo: Sequence[WorkItem], env_kwargs: Sequence[dict[str, Any]], batch: int, workers: int
+) -> list[list[WorkItem]]:
+    """``todo`` in chunks for the workers: each chunk one (job, env group, operator).
+
+    A chunk holds up to :data:`CHUNK_BATCHES` batches, so a copy freed near the end of a
+    batch is refilled from the same chunk, but there are at least two chunks per worker
+    where the design allows, so the workers finish together. The order changes no row.
+    """
+    size = max(1, min(CHUNK_BATCHES * batch, -(-len(todo) // (2 * max(workers, 1)))))
+    chunks: list[list[WorkItem]] = []
+    for job, specs in _partitions(todo, env_kwargs):
+        items = [(job, s) for s in specs]
+        chunks += [items[i : i + size] for i in range(0, len(items), size)]
+    return chunks
+
+
+CHUNK_BATCHES = 4
+"""Batches of episodes per chunk sent to a worker."""
+
+
+def _row(spec: EpisodeSpec, log: EpisodeLog) -> dict[str, Any]:
+    """The ``episodes.csv`` row of one finished episode."""
+    return {"user": spec.user, "task": spec.task, "mode": spec.mode, "episode": spec.episode,
+            "seed": spec.seed, **episode_measures(log, spec.mode), "method": spec.method}  # fmt: skip
+
+
+def _failure(
+    job: int, spec: EpisodeSpec, step: int | None, source: str, exc: BaseException
+) -> EpisodeFailure:
+    """The :class:`EpisodeFailure` of ``exc`` raised by ``source`` in ``spec``'s episode."""
+    return EpisodeFailure(
+        job, spec.user, spec.task, spec.mode, spec.episode, spec.seed, step, source,
+        type(exc).__name__, str(exc),
+        "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
+    )  # fmt: skip
 
 
 @dataclass
@@ -277,16 +404,18 @@ def _local_init(
     env_kwargs: Sequence[dict[str, Any]],
     search_path: str,
     env_ids: Sequence[str] | None = None,
+    batch: int = 1,
 ) -> None:
-    _LOCAL["worker"] = EpisodeWorker(operators, env_kwargs, search_path, env_ids, remote=True)
+    _LOCAL["worker"] = EpisodeWorker(operators, env_kwargs, search_path, env_ids, remote=True,
+                                     batch=batch)  # fmt: skip
 
 
 def _local_warm_up(item: WorkItem) -> tuple[int, float]:
     return _LOCAL["worker"].warm_up(item)
 
 
-def _local_run(item: WorkItem) -> WorkResult | EpisodeFailure:
-    return _LOCAL["worker"].run(item)
+def _local_run_many(items: list[WorkItem]) -> list[WorkResult | EpisodeFailure]:
+    return _LOCAL["worker"].run_many(items)
 
 
 def run_local(
@@ -296,37 +425,46 @@ def run_local(
     workers: int,
     on_result: OnResult,
     env_ids: Sequence[str] | None = None,
+    batch: int = 1,
 ) -> RunStats:
-    """Run ``todo`` on ``workers`` local processes (in this process when ``workers`` is 1)."""
+    """Run ``todo`` on ``workers`` local processes (in this process when ``workers`` is 1).
+
+    The episodes go out in chunks (:func:`batch_order`), two per worker in flight; each
+    worker steps ``batch`` of them at a time.
+    """
     stats = RunStats("local", workers)
     if not todo:
         return stats
+    chunks = batch_order(todo, env_kwargs, batch, workers)
     if workers == 1:
-        worker = EpisodeWorker(operators, env_kwargs, os.getcwd(), env_ids)
+        worker = EpisodeWorker(operators, env_kwargs, os.getcwd(), env_ids, batch=batch)
         asked = time.time()
         stats.startup_s.append(worker.warm_up(todo[0])[1] - asked)
-        for item in todo:
-            on_result(worker.run(item))
-            stats.episodes += 1
+        for chunk in chunks:
+            for result in worker.run_many(chunk):
+                on_result(result)
+                stats.episodes += 1
         return stats
     context = multiprocessing.get_context("spawn")
     asked = time.time()
     pool = ProcessPoolExecutor(workers, mp_context=context, initializer=_local_init,
-                               initargs=(list(operators), list(env_kwargs), os.getcwd(), env_ids))  # fmt: skip
+                               initargs=(list(operators), list(env_kwargs), os.getcwd(), env_ids,
+                                         batch))  # fmt: skip
     try:
         # One warm-up per worker, most likely: the pool starts a process per submit until it
         # is full, and a process that takes two reports once (keyed by pid).
         warm = [pool.submit(_local_warm_up, todo[0]) for _ in range(workers)]
         stats.startup_s = [t - asked for t in dict(f.result() for f in warm).values()]
-        pending: set[Future[WorkResult | EpisodeFailure]] = set()
-        queue = list(reversed(todo))
+        pending: set[Future[list[WorkResult | EpisodeFailure]]] = set()
+        queue = list(reversed(chunks))
         while queue or pending:
             while queue and len(pending) < 2 * workers:
-                pending.add(pool.submit(_local_run, queue.pop()))
+                pending.add(pool.submit(_local_run_many, queue.pop()))
             finished, pending = wait(pending, return_when=FIRST_COMPLETED)
             for fut in finished:
-                on_result(fut.result())
-                stats.episodes += 1
+                for result in fut.result():
+                    on_result(result)
+                    stats.episodes += 1
     except BaseException:
         pool.shutdown(wait=False, cancel_futures=True)
         raise
@@ -399,16 +537,6 @@ def connect_ray(address: str | None, num_cpus: int | None = None) -> RayConnecti
     return RayConnection(ray, started=True)
 
 
-def _chunks(items: Sequence[WorkItem], size: int) -> Iterator[list[WorkItem]]:
-    for i in range(0, len(items), size):
-        yield list(items[i : i + size])
-
-
-def chunk_size(n_items: int, workers: int) -> int:
-    """Episodes per Ray call: up to 8, but at least 8 calls per worker to balance the load."""
-    return max(1, min(8, n_items // (8 * workers)))
-
-
 def run_ray(
     todo: Sequence[WorkItem],
     operators: Sequence[OperatorSpec],
@@ -417,8 +545,9 @@ def run_ray(
     on_result: OnResult,
     connection: RayConnection,
     env_ids: Sequence[str] | None = None,
+    batch: int = 1,
 ) -> RunStats:
-    """Run ``todo`` on ``workers`` Ray actors, two chunks in flight per actor.
+    """Run ``todo`` on ``workers`` Ray actors, two chunks (:func:`batch_order`) in flight per actor.
 
     The actors are killed at the end, or when anything (Ctrl-C included) stops the run,
     so a long-lived cluster gets its CPUs back.
@@ -432,13 +561,13 @@ def run_ray(
     actor_cls = ray.remote(num_cpus=1)(EpisodeWorker)
     asked = time.time()
     actors = [
-        actor_cls.remote(list(operators), list(env_kwargs), os.getcwd(), env_ids, True)
+        actor_cls.remote(list(operators), list(env_kwargs), os.getcwd(), env_ids, True, batch)
         for _ in range(workers)
     ]
     try:
         ready = ray.get([a.warm_up.remote(todo[0]) for a in actors])
         stats.startup_s = [t - asked for _, t in ready]
-        queue = list(reversed(list(_chunks(todo, chunk_size(len(todo), workers)))))
+        queue = list(reversed(batch_order(todo, env_kwargs, batch, workers)))
         owner: dict[Any, Any] = {}
         for actor in actors:
             for _ in range(2):

@@ -94,7 +94,7 @@ def method_name(env: Any) -> str:
 
 def place_of(env: Any, task: str) -> FloatArray:
     """The placement point of ``task`` in the (unwrapped) env: where its object belongs, m."""
-    return np.asarray(env._tasks[task].place, dtype=np.float64)
+    return np.asarray(env.task_place(task), dtype=np.float64)
 
 
 def run_episode(

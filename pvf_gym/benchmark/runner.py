@@ -45,8 +45,12 @@ from pvf_gym.benchmark.operator import check_operator
 from pvf_gym.benchmark.results import EpisodeFile, EpisodeKey
 from pvf_gym.files import write_json_atomic
 
-__all__ = ["THREAD_VARS", "EpisodeError", "Job", "check_env", "pin_threads", "run_design",
-           "run_jobs"]  # fmt: skip
+__all__ = ["DEFAULT_BATCH", "THREAD_VARS", "EpisodeError", "Job", "check_env", "pin_threads",
+           "run_design", "run_jobs"]  # fmt: skip
+
+DEFAULT_BATCH = 16
+"""Episodes a worker steps at once when ``--batch`` is not given: where the episode rate of
+one worker stops growing (``scripts/bench_benchmark.py`` measures it)."""
 
 
 def check_operators(operators: Sequence[OperatorSpec]) -> None:
@@ -132,6 +136,7 @@ def run_design(
     on_episode: Callable[[], None] | None = None,
     backend: str = "local",
     ray_address: str | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> bool:
     """Run the episodes of ``design`` not yet in ``out/episodes.csv``; True when all are done.
 
@@ -142,9 +147,10 @@ def run_design(
     False. An exception inside an episode (the operator's or the env's, any type) stops the
     run the same way and is raised as one :class:`EpisodeError` naming the operator, task,
     mode, episode, seed and step. ``backend`` is ``local`` or ``ray`` (see :mod:`pvf_gym.benchmark.backends`).
+    ``batch``: episodes each worker steps at once (:mod:`pvf_gym.benchmark.batch`).
     """
     done, _ = run_jobs([Job(out, design, env_kwargs or {})], operators, workers, on_episode,
-                       backend, ray_address)  # fmt: skip
+                       backend, ray_address, batch)  # fmt: skip
     return done
 
 
@@ -155,6 +161,7 @@ def run_jobs(
     on_episode: Callable[[], None] | None = None,
     backend: str = "local",
     ray_address: str | None = None,
+    batch: int = DEFAULT_BATCH,
 ) -> tuple[bool, RunStats]:
     """Run every job's missing episodes on one set of workers; (all complete, the stats).
 
@@ -162,8 +169,11 @@ def run_jobs(
     any worker starts; the workers serve all jobs, so a sweep pays the start-up once.
     ``workers`` None means all local cores, or every CPU of the Ray cluster. When every
     episode of a job is in, its file is rewritten in design order: the bytes then depend
-    only on the design and seed, not on the backend or the workers' timing.
+    only on the design and seed, not on the backend, the workers' timing or ``batch``, the
+    episodes each worker steps at once through the native vector env.
     """
+    if int(batch) < 1:
+        raise ValueError(f"--batch {batch} must be >= 1")
     if backend not in BACKENDS:
         raise BackendError(f"unknown backend {backend!r}; valid: {', '.join(BACKENDS)}")
     if workers is not None and workers < 1:
@@ -172,7 +182,7 @@ def run_jobs(
         raise BackendError(f"--ray-address {ray_address!r} needs --backend ray")
     connection = connect_ray(ray_address, workers) if backend == "ray" else None
     try:
-        return _run_jobs(jobs, operators, workers, on_episode, connection)
+        return _run_jobs(jobs, operators, workers, on_episode, connection, int(batch))
     finally:
         if connection is not None:
             connection.close()
@@ -184,6 +194,7 @@ def _run_jobs(
     workers: int | None,
     on_episode: Callable[[], None] | None,
     connection: RayConnection | None,
+    batch: int,
 ) -> tuple[bool, RunStats]:
     check_operators(operators)
     kwargs = [check_env_kwargs(job.env_kwargs) for job in jobs]
@@ -216,14 +227,14 @@ def _run_jobs(
             n = workers or os.cpu_count() or 1
             stats = RunStats("local", n)
             try:
-                stats = run_local(todo, operators, kwargs, n, record, env_ids)
+                stats = run_local(todo, operators, kwargs, n, record, env_ids, batch)
             except KeyboardInterrupt:
                 return False, stats
         else:
             n = workers or connection.cpus()
             stats = RunStats("ray", n)
             try:
-                stats = run_ray(todo, operators, kwargs, n, record, connection, env_ids)
+                stats = run_ray(todo, operators, kwargs, n, record, connection, env_ids, batch)
             except KeyboardInterrupt:
                 return False, stats
         complete = True

@@ -651,6 +651,12 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             raise ValueError(f"unknown task {task!r}; valid tasks: {self.tasks}")
         return self._tasks[task].goal.copy()
 
+    def task_place(self, task: str) -> FloatArray:
+        """Placement point of ``task``: where its object belongs (success is measured there), m."""
+        if task not in self._tasks:
+            raise ValueError(f"unknown task {task!r}; valid tasks: {self.tasks}")
+        return self._tasks[task].place.copy()
+
     @property
     def guide_names(self) -> list[str]:
         """Names of the guides, in the order of ``info["guide_probabilities"]``."""
