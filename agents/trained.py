@@ -28,6 +28,7 @@ import json
 import os
 import zipfile
 import zlib
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, Protocol
 
@@ -89,8 +90,30 @@ def to_env_units(action: NDArray[np.float32], scale: float) -> NDArray[np.float3
     return np.clip(np.asarray(action, dtype=np.float64) * scale, -1.0, 1.0).astype(np.float32)
 
 
+INFERENCE_ROWS = 32
+"""Rows of every forward pass of a trained policy: inference runs in blocks of this shape.
+
+The batched benchmark must write the same bytes at any batch size, so a row's action may
+not depend on how many rows come with it. torch's float32 kernels choose their blocking by
+the shape of the batch: measured here (torch 2.13 CPU, both shipped policies),
+``model.predict`` on n rows differs from n one-row calls by 6e-8 to 2e-6. At one fixed
+shape a row's bits do not depend on where it sits or on the other rows: rolling the rows
+of a (32, 15) batch, or zeroing all but one, leaves every row's action bit for bit the
+same (with 1 and with 2 torch threads). So every call, a single observation included,
+runs as whole blocks of 32 rows, padded with zeros and split if larger, and a single call
+and a batched one give the same action bit for bit. A one-row call pays for 32 rows,
+which for these small MLPs costs little: 0.64 ms instead of 0.52 ms for PPO, 0.75 instead
+of 0.69 ms for SAC (one thread).
+"""
+
+
 class Policy(Protocol):
-    """What :class:`LimitedOperator` wraps: a deterministic ``predict`` with a name."""
+    """What :class:`LimitedOperator` wraps: a deterministic ``predict`` with a name.
+
+    A policy may also have ``predict_batch(obs) -> actions``, (n, 15) -> (n, 3), which must
+    give row k exactly what ``predict(obs[k])`` gives (as :class:`TrainedOperator`'s does);
+    the batched operator then makes one call per step instead of one per row.
+    """
 
     name: str
     metadata: dict[str, Any]
@@ -100,6 +123,33 @@ class Policy(Protocol):
         ...
 
 
+def _one_row(obs: NDArray[np.float32]) -> NDArray[np.float32]:
+    """One observation as a batch of one row, checked for the env's shape."""
+    obs = np.asarray(obs)
+    if obs.shape != OBS_SHAPE:
+        raise ValueError(f"observation must have shape {OBS_SHAPE}, got {obs.shape}")
+    return obs[None]
+
+
+def _rows(obs: NDArray[np.float32]) -> NDArray[np.float32]:
+    """A batch of observations, checked: (n, 15)."""
+    obs = np.asarray(obs)
+    if obs.ndim != 2 or obs.shape[1:] != OBS_SHAPE:
+        raise ValueError(f"observations must have shape (n, {OBS_SHAPE[0]}), got {obs.shape}")
+    return obs
+
+
+def _check_mask(seeds: Sequence[int | None], mask: NDArray[np.bool_]) -> NDArray[np.bool_]:
+    """``reset_batch``'s mask as a 1-D bool array with one seed per row."""
+    rows = np.asarray(mask, dtype=np.bool_)
+    if rows.ndim != 1 or len(seeds) != len(rows):
+        raise ValueError(
+            f"reset_batch needs one seed per row of a 1-D mask, got {len(seeds)} seeds "
+            f"for a mask of shape {rows.shape}"
+        )
+    return rows
+
+
 class TrainedOperator:
     """A trained policy as an operator: ``reset(seed)`` and ``__call__(obs, info)``.
 
@@ -107,6 +157,11 @@ class TrainedOperator:
     the same observation always gives the same action and the operator has no state to
     reset. Observations are normalised with the training run's frozen statistics first,
     exactly as ``VecNormalize`` did during evaluation.
+
+    It is also a batch operator (:class:`~pvf_gym.benchmark.operator.BatchOperator`):
+    ``act_batch`` acts for n copies in one call. Every call, single or batched, runs the
+    policy in blocks of :data:`INFERENCE_ROWS` rows, so a row's action is the same bits
+    whatever the batch size and the other rows.
     """
 
     def __init__(
@@ -147,28 +202,114 @@ class TrainedOperator:
     def reset(self, seed: int | None = None) -> None:
         """Nothing to reset: the deterministic policy has no memory or randomness."""
 
+    def reset_batch(self, seeds: Sequence[int | None], mask: NDArray[np.bool_]) -> None:
+        """Nothing to reset in any row (see :meth:`reset`); the arguments are checked."""
+        _check_mask(seeds, mask)
+
     def normalize(self, obs: NDArray[np.float32]) -> NDArray[np.float64]:
-        """The observation the policy was trained on (VecNormalize's formula)."""
+        """The observation the policy was trained on (VecNormalize's formula), elementwise."""
         x = np.asarray(obs, dtype=np.float64)
         if self.obs_mean is None or self.obs_std is None:
             return x
         return np.clip((x - self.obs_mean) / self.obs_std, -self.clip_obs, self.clip_obs)
 
+    def predict_batch(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """The deterministic actions for (n, 15) observations, as (n, 3) float32 in [-1, 1].
+
+        The policy runs on blocks of :data:`INFERENCE_ROWS` rows (zero rows pad the last),
+        so row k's action does not depend on n or on the other rows.
+        """
+        x = self.normalize(_rows(obs))
+        n = len(x)
+        actions = np.empty((n, *ACTION_SHAPE), dtype=np.float32)
+        block = np.empty((INFERENCE_ROWS, *OBS_SHAPE), dtype=np.float64)
+        for start in range(0, n, INFERENCE_ROWS):
+            rows = x[start : start + INFERENCE_ROWS]
+            block.fill(0.0)
+            block[: len(rows)] = rows
+            out, _ = self.model.policy.predict(block, deterministic=True)
+            out = np.asarray(out, dtype=np.float32).reshape(INFERENCE_ROWS, *ACTION_SHAPE)
+            actions[start : start + len(rows)] = out[: len(rows)]
+        return np.clip(actions, -1.0, 1.0)
+
     def predict(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
-        """The deterministic action for one observation, as float32 in [-1, 1]."""
-        obs = np.asarray(obs)
-        if obs.shape != OBS_SHAPE:
-            raise ValueError(f"observation must have shape {OBS_SHAPE}, got {obs.shape}")
-        action, _ = self.model.predict(self.normalize(obs), deterministic=True)
-        return np.clip(np.asarray(action, dtype=np.float32).reshape(ACTION_SHAPE), -1.0, 1.0)
+        """The deterministic action for one observation: :meth:`predict_batch` of one row."""
+        return self.predict_batch(_one_row(obs))[0]
+
+    def act_batch(self, obs: NDArray[np.float32], infos: dict[str, Any]) -> NDArray[np.float32]:
+        """The (n, 3) actions for n copies; ``infos`` is unused (see :meth:`__call__`)."""
+        rows = to_training_units(_rows(obs), self.env_max_force / self.train_max_force)
+        return to_env_units(self.predict_batch(rows), self.train_max_force / self.env_max_force)
 
     def __call__(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         """The action for ``obs``; ``info`` is unused (the policy sees only the observation)."""
-        action = self.predict(to_training_units(obs, self.env_max_force / self.train_max_force))
-        return to_env_units(action, self.train_max_force / self.env_max_force)
+        return self.act_batch(_one_row(obs), {})[0]
 
     def __repr__(self) -> str:
         return f"TrainedOperator({self.name!r}, algo={self.metadata.get('algo')!r})"
+
+
+class _LimitRows:
+    """The per-episode :class:`~agents.limits.LimitState` of each of n rows (copies).
+
+    n is fixed by the first call (:meth:`reset` or :meth:`observe`); a row is fresh until
+    its first observation after a reset, which fills its delay FIFO. A row never reset is
+    fresh too, as an operator called before its first ``reset`` is.
+    """
+
+    def __init__(self, limits: Limits, dt: float, max_force: float) -> None:
+        self.limits = limits
+        self.dt = dt
+        self.max_force = max_force
+        self.states: list[LimitState] = []
+        self.fresh: list[bool] = []
+
+    def _fix(self, n: int) -> None:
+        """Create the n rows on the first call; a later call must bring n rows too."""
+        if not self.states:
+            self.states = [LimitState(self.limits, self.dt, self.max_force) for _ in range(n)]
+            self.fresh = [True] * n
+        elif n != len(self.states):
+            raise ValueError(
+                f"a batch of {n} rows for an operator driving {len(self.states)} copies; "
+                "the number of rows is fixed by the first reset_batch or act_batch"
+            )
+
+    def reset(self, mask: NDArray[np.bool_]) -> None:
+        """Start new episodes in the rows of ``mask``: each takes its next observation first."""
+        self._fix(len(mask))
+        for k in np.flatnonzero(mask):
+            self.fresh[int(k)] = True
+
+    def observe(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Push each row's observation; the (n, 15) observations ``delay`` steps old."""
+        self._fix(len(obs))
+        seen = np.empty(obs.shape, dtype=np.float32)
+        for k, state in enumerate(self.states):
+            seen[k] = state.reset(obs[k]) if self.fresh[k] else state.observe(obs[k])
+            self.fresh[k] = False
+        return seen
+
+    def limit(self, commands: NDArray[np.float64]) -> NDArray[np.float32]:
+        """Each row's applied force for its command (after :meth:`observe` of this step)."""
+        applied = np.empty((len(self.states), *ACTION_SHAPE), dtype=np.float32)
+        for k, state in enumerate(self.states):
+            applied[k] = state.limit(commands[k])
+        return applied
+
+
+def _predict_rows(policy: Policy, seen: NDArray[np.float32]) -> NDArray[np.float64]:
+    """The policy's (n, 3) commands for n observations: one ``predict_batch`` if it has one.
+
+    Float64 holds every command exactly (float32 or not), as :meth:`LimitState.limit`
+    reads it, so a policy without ``predict_batch`` acts as it did one row at a time.
+    """
+    predict_batch = getattr(policy, "predict_batch", None)
+    if callable(predict_batch):
+        commands = np.asarray(predict_batch(seen), dtype=np.float64)
+    else:
+        commands = np.array([np.asarray(policy.predict(row), dtype=np.float64) for row in seen])
+    return commands.reshape(len(seen), *ACTION_SHAPE)
 
 
 class LimitedOperator:
@@ -180,45 +321,66 @@ class LimitedOperator:
     benchmark measures the policy under the limits it learned with. It has state (the
     observation FIFO, the last force), cleared by :meth:`reset`; the first call after a
     reset takes the episode's first observation.
+
+    As a batch operator it keeps one ``LimitState`` per row, started by ``reset_batch``;
+    the limits run row by row in Python and the policy once per step for all rows. The
+    single-env ``reset``/``__call__`` is the same step on a one-row set of its own, so
+    checking an operator with both interfaces (``check_operator``) does not mix them.
     """
 
     def __init__(self, policy: Policy, limits: Limits, dt: float, max_force: float) -> None:
         self.policy = policy
         self.name = policy.name
         self.metadata = policy.metadata
-        self.state = LimitState(limits, dt, max_force)
+        self.limits = limits
         self.train_max_force = float(max_force)
         self.env_max_force = float(max_force)
-        self._fresh = True
+        self._dt = float(dt)
+        self._single = _LimitRows(limits, self._dt, self.train_max_force)
+        self._batch = _LimitRows(limits, self._dt, self.train_max_force)
 
     def bind(self, env: Any) -> None:
         """Act in ``env``: the limits at its ``dt``, the forces in its ``max_force`` units.
 
         The policy keeps the units it was trained in: the felt force it sees and the force
         it commands are converted, so the newtons it applies do not change with the env's
-        ``max_force`` (up to the env's box).
+        ``max_force`` (up to the env's box). Every row starts afresh, and the number of
+        batch rows is fixed again by the next batch call.
         """
         base = env.unwrapped
         self.env_max_force = float(base.max_force)
-        self.state = LimitState(self.state.limits, float(base.dt), self.train_max_force)
+        self._dt = float(base.dt)
+        self._single = _LimitRows(self.limits, self._dt, self.train_max_force)
+        self._batch = _LimitRows(self.limits, self._dt, self.train_max_force)
 
     def reset(self, seed: int | None = None) -> None:
         """Forget the previous episode: the next call starts a new delay FIFO and force."""
-        self._fresh = True
+        self._single.reset(np.ones(1, dtype=np.bool_))
+
+    def reset_batch(self, seeds: Sequence[int | None], mask: NDArray[np.bool_]) -> None:
+        """Start new episodes in the rows of ``mask`` (their next observations come first).
+
+        ``len(mask)`` is the number of copies, fixed by the first call; the seeds are unused
+        (the policy and the limits are deterministic).
+        """
+        self._batch.reset(_check_mask(seeds, mask))
+
+    def _step(self, rows: _LimitRows, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """One step of ``rows``: delay each row's observation, one policy call, limit each."""
+        obs = to_training_units(_rows(obs), self.env_max_force / self.train_max_force)
+        applied = rows.limit(_predict_rows(self.policy, rows.observe(obs)))
+        return to_env_units(applied, self.train_max_force / self.env_max_force)
+
+    def act_batch(self, obs: NDArray[np.float32], infos: dict[str, Any]) -> NDArray[np.float32]:
+        """The (n, 3) limited forces for n copies; ``infos`` is unused."""
+        return self._step(self._batch, obs)
 
     def __call__(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         """The limited force for the observation ``delay`` steps old."""
-        obs = to_training_units(obs, self.env_max_force / self.train_max_force)
-        if self._fresh:
-            seen = self.state.reset(obs)
-            self._fresh = False
-        else:
-            seen = self.state.observe(obs)
-        action = self.state.limit(self.policy.predict(seen))
-        return to_env_units(action, self.train_max_force / self.env_max_force)
+        return self._step(self._single, _one_row(obs))[0]
 
     def __repr__(self) -> str:
-        return f"LimitedOperator({self.name!r}, limits={self.state.limits})"
+        return f"LimitedOperator({self.name!r}, limits={self.limits})"
 
 
 def limited(policy: TrainedOperator, record: dict[str, Any]) -> LimitedOperator:
