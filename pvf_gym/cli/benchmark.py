@@ -30,6 +30,7 @@ from pvf_gym.benchmark.design import (
     resolve_factory,
     scene_folders,
 )
+from pvf_gym.benchmark.runner import DEFAULT_BATCH
 from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
 
@@ -109,6 +110,15 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
         type=int,
         default=None,
         help="worker processes (default: all cores; with --backend ray, every CPU of the cluster)",
+    )
+    p.add_argument(
+        "--batch",
+        type=int,
+        default=None,
+        metavar="N",
+        help="episodes each worker steps at once through the native vector env (default "
+        f"{DEFAULT_BATCH}, where one worker's episode rate stops growing: "
+        "scripts/bench_benchmark.py measures it); results are the same bytes for any N",
     )
     add_backend_arguments(p)
     p.add_argument(
@@ -359,12 +369,24 @@ def design_record(
     }  # fmt: skip
 
 
+def batch_of(args: argparse.Namespace) -> int:
+    """``--batch``, or the measured default."""
+    return DEFAULT_BATCH if args.batch is None else int(args.batch)
+
+
+def describe_batch(args: argparse.Namespace) -> str:
+    """``batch 16 (default)`` or ``batch 4``: what the run stepped at once, for the summary line."""
+    return f"batch {batch_of(args)}" + (" (default)" if args.batch is None else "")
+
+
 def check_counts_and_modes(args: argparse.Namespace) -> tuple[str, ...]:
     """``--episodes`` and ``--workers`` at least 1, and the ``--modes`` as a tuple."""
     if args.episodes < 1:
         raise ValueError(f"--episodes must be >= 1, got {args.episodes}")
     if args.workers is not None and args.workers < 1:
         raise ValueError(f"--workers must be >= 1, got {args.workers}")
+    if args.batch is not None and args.batch < 1:
+        raise ValueError(f"--batch must be >= 1, got {args.batch}")
     return check_choices(
         tuple(m.strip() for m in args.modes.split(",") if m.strip()), ASSISTANCE_MODES, "--modes"
     )
@@ -403,7 +425,7 @@ def run_with_progress(
     start = time.perf_counter()
     try:
         complete, _ = run_jobs(jobs, specs, args.workers, bar.update, args.backend,
-                               args.ray_address)  # fmt: skip
+                               args.ray_address, batch_of(args))  # fmt: skip
     except BackendError as exc:
         bar.close()
         _usage_error(str(exc))
@@ -549,7 +571,7 @@ def _run(args: argparse.Namespace) -> int:
     total = sum(len(job.design) for job in jobs)
     print(
         f"{total - already} episodes run in {seconds:.1f} s with {workers} "
-        f"({args.backend}); outputs in {out}/"
+        f"({args.backend}, {describe_batch(args)}); outputs in {out}/"
     )
     if not verbose:
         where = out / "table.md" if len(env_ids) == 1 else f"{out}/*/table.md"
