@@ -252,9 +252,10 @@ class TrainedOperator:
 class _LimitRows:
     """The per-episode :class:`~agents.limits.LimitState` of each of n rows (copies).
 
-    n is fixed by the first call (:meth:`reset` or :meth:`observe`); a row is fresh until
-    its first observation after a reset, which fills its delay FIFO. A row never reset is
-    fresh too, as an operator called before its first ``reset`` is.
+    n is fixed by the first call (:meth:`reset` or :meth:`observe`), and set anew by a
+    reset of every row (a new batch, :class:`~pvf_gym.benchmark.operator.BatchOperator`); a
+    row is fresh until its first observation after a reset, which fills its delay FIFO. A
+    row never reset is fresh too, as an operator called before its first ``reset`` is.
     """
 
     def __init__(self, limits: Limits, dt: float, max_force: float) -> None:
@@ -272,11 +273,13 @@ class _LimitRows:
         elif n != len(self.states):
             raise ValueError(
                 f"a batch of {n} rows for an operator driving {len(self.states)} copies; "
-                "the number of rows is fixed by the first reset_batch or act_batch"
+                "the number of rows is set by a reset_batch of every row (or the first act_batch)"
             )
 
     def reset(self, mask: NDArray[np.bool_]) -> None:
         """Start new episodes in the rows of ``mask``: each takes its next observation first."""
+        if mask.all():
+            self.states = []
         self._fix(len(mask))
         for k in np.flatnonzero(mask):
             self.fresh[int(k)] = True

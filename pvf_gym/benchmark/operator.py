@@ -69,7 +69,9 @@ class BatchOperator(Protocol):
 
     One operator drives all n copies, so what it keeps per episode it keeps per row. New
     episodes are announced by ``reset_batch(seeds, mask)``: row k starts a new episode with
-    ``seeds[k]`` where ``mask[k]`` (the shape of the vector env's ``reset_mask``); an operator
+    ``seeds[k]`` where ``mask[k]`` (the shape of the vector env's ``reset_mask``). A
+    ``reset_batch`` whose mask holds every row starts a new batch, whose n may differ from
+    the last one's (one operator serves batches of several sizes); an operator
     without ``reset_batch`` has its ``reset(seed)`` called for each new episode instead,
     which is right only for an operator without per-episode state. An operator whose
     person can change their mind reports it per row through ``intents`` (a sequence of n

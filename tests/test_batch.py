@@ -1,0 +1,218 @@
+"""The batched benchmark: episodes stepped n at a time through the native vector env.
+
+Every row must be the row of the single-env path (``run_episode`` on ``gym.make``), for
+the people, a trained operator, a user's operator with state and no ``act_batch``, and one
+with ``act_batch`` alone; and ``episodes.csv`` must be the same bytes at any batch size and
+worker count, also when a run is stopped and resumed with another batch size.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+import pytest
+
+import pvf_gym
+from pvf_gym.benchmark.backends import EpisodeFailure, EpisodeWorker
+from pvf_gym.benchmark.batch import EpisodeRecorder
+from pvf_gym.benchmark.design import OperatorSpec, make_design, make_kwargs
+from pvf_gym.benchmark.episode import run_episode
+from pvf_gym.benchmark.measures import episode_measures
+from pvf_gym.benchmark.operator import OperatorError, bind_operator, check_operator
+from pvf_gym.benchmark.runner import EpisodeError, run_design
+from pvf_gym.cli import main
+from pvf_gym.conventions import OBS_GOAL, OBS_WRIST
+
+OPS_MODULE = '''
+import numpy as np
+
+class Counter:
+    """State per episode (a step count, a seeded gain) and no act_batch: one object per copy."""
+
+    def reset(self, seed=None):
+        self.rng = np.random.default_rng(seed)
+        self.gain = self.rng.uniform(2.0, 6.0)
+        self.t = 0
+
+    def __call__(self, obs, info):
+        self.t += 1
+        push = (obs[6:9] - obs[0:3]) * self.gain * min(1.0, self.t / 10)
+        return np.clip(push + self.rng.normal(0, 0.05, 3), -1, 1).astype(np.float32)
+
+class Pusher:
+    """act_batch alone (no reset_batch, no state): the same push for every row."""
+
+    def reset(self, seed=None):
+        pass
+
+    def __call__(self, obs, info):
+        return self.act_batch(obs[None], {})[0]
+
+    def act_batch(self, obs, infos):
+        return np.clip((obs[:, 6:9] - obs[:, 0:3]) * 4.0, -1, 1).astype(np.float32)
+
+class Broken:
+    """act_batch that fails at its fifth call."""
+
+    def reset(self, seed=None):
+        self.calls = 0
+
+    def __call__(self, obs, info):
+        return np.zeros(3, np.float32)
+
+    def reset_batch(self, seeds, mask):
+        self.calls = 0
+
+    def act_batch(self, obs, infos):
+        self.calls += 1
+        if self.calls == 5:
+            raise RuntimeError("boom at five")
+        return np.zeros((len(obs), 3), np.float32)
+
+class OneAction(Broken):
+    """act_batch that gives one action for the whole batch."""
+
+    def act_batch(self, obs, infos):
+        return np.zeros(3, np.float32)
+
+def counter():
+    return Counter()
+
+def pusher():
+    return Pusher()
+
+def broken():
+    return Broken()
+
+def one_action():
+    return OneAction()
+'''
+
+
+def test_operator_layout_matches_the_conventions() -> None:
+    """The user operators above read the wrist and goal at obs[0:3] and obs[6:9]."""
+    assert (OBS_WRIST.start, OBS_WRIST.stop, OBS_GOAL.start, OBS_GOAL.stop) == (0, 3, 6, 9)
+
+
+@pytest.fixture
+def user_ops(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> str:
+    """A user's operator module beside the run (imported with the current folder on the path)."""
+    (tmp_path / "batch_ops_here.py").write_text(OPS_MODULE)
+    monkeypatch.chdir(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.delitem(sys.modules, "batch_ops_here", raising=False)
+    return "batch_ops_here"
+
+
+def _specs(module: str) -> list[OperatorSpec]:
+    return [
+        OperatorSpec("user0", "agents.person:population_member", {"index": 0, "n": 2, "seed": 0}),
+        OperatorSpec("ppo", "agents.trained:load", {"name": "ppo"}),
+        OperatorSpec("counter", f"{module}:counter"),
+        OperatorSpec("pusher", f"{module}:pusher"),
+    ]
+
+
+def _reference_row(spec: Any, operators: dict[str, OperatorSpec]) -> dict[str, Any]:
+    """The row of one episode through the single env, as a user would run it."""
+    env = gym.make(pvf_gym.ENV_ID, **make_kwargs({}, spec.mode, spec.method))
+    op = operators[spec.user].build()
+    bind_operator(op, env)
+    log = run_episode(env, op, seed=spec.seed, task=spec.task)
+    env.close()
+    return {"user": spec.user, "task": spec.task, "mode": spec.mode, "episode": spec.episode,
+            "seed": spec.seed, **episode_measures(log, spec.mode), "method": spec.method}  # fmt: skip
+
+
+def test_batched_rows_equal_the_single_env_rows(user_ops: str) -> None:
+    specs = _specs(user_ops)
+    design = make_design(specs, ("upper", "lower"), ("none", "single", "multi"), 1, 3,
+                         methods=("paper", "escape"))  # fmt: skip
+    by_name = {s.name: s for s in specs}
+    worker = EpisodeWorker(specs, [{}], batch=4)
+    results = worker.run_many([(0, s) for s in design])
+    failures = [r for r in results if isinstance(r, EpisodeFailure)]
+    assert not failures, failures[0].describe() if failures else ""
+    rows = {key: row for _, key, row in results}  # type: ignore[misc]
+    assert sorted(rows) == sorted(s.key for s in design)
+    assert {n for (n, *_), _ in ((k, 0) for k in rows)} == set(by_name)
+    for spec in design:
+        assert rows[spec.key] == _reference_row(spec, by_name), spec.key
+
+
+def test_episodes_csv_same_bytes_at_any_batch_workers_and_after_a_resume(
+    tmp_path: Path, user_ops: str
+) -> None:
+    specs = [_specs(user_ops)[i] for i in (0, 2)]
+    design = make_design(specs, ("upper", "lower"), ("none", "multi"), 3, 0)
+    one = tmp_path / "batch1"
+    assert run_design(one, design, specs, workers=1, batch=1)
+    reference = (one / "episodes.csv").read_bytes()
+    assert reference.count(b"\n") == len(design) + 1
+    many = tmp_path / "batch5_2workers"
+    assert run_design(many, design, specs, workers=2, batch=5)
+    assert (many / "episodes.csv").read_bytes() == reference
+
+    cut = tmp_path / "cut"
+    seen = []
+
+    def stop_after_six() -> None:
+        seen.append(1)
+        if len(seen) == 6:
+            raise KeyboardInterrupt
+
+    assert not run_design(cut, design, specs, workers=1, batch=3, on_episode=stop_after_six)
+    kept = (cut / "episodes.csv").read_text().splitlines()[1:]
+    assert 6 <= len(kept) < len(design), "the run stops part-way, its finished rows kept"
+    assert run_design(cut, design, specs, workers=1, batch=2)
+    assert (cut / "episodes.csv").read_bytes() == reference
+
+
+def test_an_operator_error_in_act_batch_names_the_episode_and_step(
+    tmp_path: Path, user_ops: str
+) -> None:
+    specs = [OperatorSpec("broken", f"{user_ops}:broken")]
+    design = make_design(specs, ("upper",), ("none",), 3, 0)
+    with pytest.raises(EpisodeError) as caught:
+        run_design(tmp_path / "run", design, specs, workers=1, batch=3)
+    failure = caught.value.failure
+    assert (failure.source, failure.step, failure.error_type) == ("operator", 5, "RuntimeError")
+    assert "operator 'broken' raised RuntimeError: boom at five at step 5" in str(caught.value)
+
+
+def test_check_operator_drives_act_batch_and_refuses_one_action_for_all(user_ops: str) -> None:
+    env = gym.make(pvf_gym.ENV_ID)
+    spec = OperatorSpec("one", f"{user_ops}:one_action")
+    with pytest.raises(OperatorError, match=r"act_batch on 2 copies: its actions must be a "
+                       r"finite array of shape \(2, 3\)"):  # fmt: skip
+        check_operator("one", spec.build, env)
+    assert check_operator("pusher", OperatorSpec("p", f"{user_ops}:pusher").build, env)
+
+
+def test_recorder_grows_past_its_capacity() -> None:
+    """An env without a step limit records every step (the buffers double)."""
+    rec = EpisodeRecorder(2, 2)
+    infos = {"ee_position": np.zeros((2, 3)), "tracking_error": np.zeros(2),
+             "operator_force": np.zeros((2, 3)), "assistance_force": np.zeros((2, 3)),
+             "guide_probabilities": np.zeros((2, 2)), "guide_weights": np.zeros((2, 2)),
+             "lyapunov": np.zeros(2), "object_position": np.zeros((2, 3))}  # fmt: skip
+    rows = np.arange(2)
+    rec.start(rows, infos)
+    for t in range(1, 6):
+        infos["tracking_error"] = np.array([t, -t], float)
+        rec.add(rows, infos, np.array([0.5, 1.0]))
+    assert rec.capacity == 8
+    assert rec.buffers["tracking_error"][0, :6].tolist() == [0, 1, 2, 3, 4, 5]
+    assert rec.returns.tolist() == [2.5, 5.0]
+
+
+def test_bad_batch_is_one_line_with_status_2(capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as caught:
+        main(["benchmark", "--batch", "0", "--no-progress"])
+    assert caught.value.code == 2
+    err = capsys.readouterr().err.strip()
+    assert err.count("\n") == 0 and "--batch must be >= 1, got 0" in err
