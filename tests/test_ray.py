@@ -1,5 +1,8 @@
 """The Ray backend: the same ``episodes.csv`` bytes as the local pool, resume across both.
 
+The runs differ in ``--batch`` too (episodes stepped at once per worker): the bytes must not
+depend on it either.
+
 One local Ray instance (2 CPUs, no dashboard) serves the whole module: starting one takes
 seconds, so every test here that runs on Ray shares it.
 """
@@ -42,8 +45,9 @@ def ray_instance() -> Iterator[Any]:
 
 def test_ray_and_local_write_byte_identical_episodes(tmp_path: Path, ray_instance: Any) -> None:
     local, remote = tmp_path / "local", tmp_path / "ray"
-    assert main([*TINY, "--episodes", "2", "--workers", "1", "--out", str(local)]) == 0
-    assert main([*TINY, "--episodes", "2", "--workers", "2", "--backend", "ray",
+    assert main([*TINY, "--episodes", "2", "--workers", "1", "--batch", "1",
+                 "--out", str(local)]) == 0  # fmt: skip
+    assert main([*TINY, "--episodes", "2", "--workers", "2", "--backend", "ray", "--batch", "3",
                  "--out", str(remote)]) == 0  # fmt: skip
     assert (local / "episodes.csv").read_bytes() == (remote / "episodes.csv").read_bytes()
     assert (local / "table.md").read_text() == (remote / "table.md").read_text()
@@ -97,8 +101,8 @@ def test_a_ray_run_killed_part_way_resumes_on_the_local_backend(
     tmp_path: Path, ray_instance: Any, reference: bytes
 ) -> None:
     out = tmp_path / "run"
-    kept = _kill_part_way([*RESUMED, "--backend", "ray", "--workers", "2"], out)
-    assert main([*RESUMED, "--workers", "1", "--out", str(out)]) == 0
+    kept = _kill_part_way([*RESUMED, "--backend", "ray", "--workers", "2", "--batch", "4"], out)
+    assert main([*RESUMED, "--workers", "1", "--batch", "1", "--out", str(out)]) == 0
     after = (out / "episodes.csv").read_text().splitlines()[1:]
     assert set(kept) <= set(after), "finished rows must survive unchanged"
     assert (out / "episodes.csv").read_bytes() == reference
