@@ -37,6 +37,16 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
   intends another of the env's tasks, and at a random time switches to the episode's own,
   re-planning the route from the planned point there.
 
+**Batches.** A person drives n copies of the env at once through :meth:`Person.act_batch`
+and :meth:`Person.reset_batch` (the protocol of
+:class:`pvf_gym.benchmark.operator.BatchOperator`): one row per copy, all rows the same
+person (the same params), each row its own episode. The step is written once, elementwise
+over the rows (norms and dot products written out, :func:`norm3`, :func:`dot3`), and
+``__call__``/``reset`` are a batch of one row, so row k's actions are bit for bit those
+of the same episode driven alone. Each row's episode has its own random streams, spawned
+from its seed: one for the planning (route, change of mind), one for the motor noise, drawn
+in blocks of :data:`NOISE_BLOCK` steps.
+
 Every setting of the env comes from the env: the operator is bound to it with
 :meth:`Person.bind` (the benchmark, the trainers' evaluation and
 :func:`pvf_gym.benchmark.operator.check_operator` call it after building the operator and
@@ -47,7 +57,6 @@ the scene.
 from __future__ import annotations
 
 import math
-from collections import deque
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields
 from typing import Any
@@ -55,7 +64,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents.planning import PlannedPath
+from agents.planning import PlannedPath, PlanStack
 from agents.scene_map import SceneMap
 from pvf_gym.conventions import OBS_FORCE, OBS_GOAL, OBS_VELOCITY, OBS_WRIST
 
@@ -114,6 +123,12 @@ ROUTE_TRIES = 8
 """Draws of an episode's scattered via points before falling back to the unscattered ones."""
 MIN_DURATION = 0.3
 """Shortest planned reach, s."""
+NOISE_BLOCK = 256
+"""Steps of motor noise a row draws from its noise generator at once (no call per step)."""
+BOW_SIZES = np.arange(0.05, 0.6, 0.05)
+"""Extra bows searched when the plain bow does not clear the scene, m."""
+BOW_DIRECTIONS = 16
+"""Directions across the segment searched for each extra bow."""
 
 
 @dataclass(frozen=True)
@@ -183,6 +198,16 @@ def arm_damping(stiffness: float, ratio: float, mass: float = ARM_MASS) -> float
     return 2.0 * ratio * math.sqrt(stiffness * mass)
 
 
+def dot3(a: FloatArray, b: FloatArray) -> FloatArray:
+    """a·b over the last axis of (..., 3) arrays, written out: elementwise, per row exact."""
+    return np.asarray(a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2])
+
+
+def norm3(v: FloatArray) -> FloatArray:
+    """‖v‖ over the last axis of a (..., 3) array, written out (no BLAS reduction)."""
+    return np.sqrt(dot3(v, v))
+
+
 def impedance_force(
     stiffness: float,
     damping: float,
@@ -194,7 +219,7 @@ def impedance_force(
     """F = K_h (x_plan − x) + D_h (ẋ_plan − ẋ), N: the arm's endpoint impedance.
 
     The arm's viscoelasticity about the planned point (Hogan 1985; values as in Burdet et
-    al., Nature 2001), on the current state: it has no voluntary delay.
+    al., Nature 2001), on the current state: it has no voluntary delay. Arrays (..., 3).
     """
     return stiffness * (x_plan - x) + damping * (v_plan - v)
 
@@ -211,13 +236,13 @@ def give_target(
     r of that: r max(d, 0) û. r = 1 yields fully, r = 0 holds the plan; in between the arm
     holds its plan against the guide with the effective stiffness (1 − r) K_h. After the
     reliance gain of haptic shared control driver models (Abbink, Mulder & Boer 2012).
-    Zero with no felt force.
+    Zero with no felt force. Arrays (..., 3), one give per row.
     """
-    norm = float(np.linalg.norm(felt))
-    if norm <= 1e-9:
-        return np.zeros(3)
-    u = felt / norm
-    return reliance * max(float(u @ (wrist - plan)), 0.0) * u
+    norm = norm3(felt)
+    felt_any = norm > 1e-9
+    u = felt / np.where(felt_any, norm, 1.0)[..., None]
+    along = reliance * np.maximum(dot3(u, wrist - plan), 0.0)
+    return np.where(felt_any[..., None], along[..., None] * u, 0.0)
 
 
 def yield_step(
@@ -226,23 +251,24 @@ def yield_step(
     """The planned point's offset after one step toward its :func:`give_target`, m.
 
     δ' = δ + dt/τ (δ* − δ): a first-order approach with the time constant τ of a voluntary
-    adaptation, on the delayed observation (the delay is the caller's).
+    adaptation, on the delayed observation (the delay is the caller's). Arrays (..., 3).
     """
     return offset + (dt / tau) * (target - offset)
 
 
-def signal_dependent_noise(
-    rng: np.random.Generator, force: FloatArray, coefficient: float
-) -> FloatArray:
-    """Isotropic noise of total s.d. ``coefficient`` × ‖force‖, N (Harris & Wolpert 1998)."""
-    sd = coefficient * float(np.linalg.norm(force)) / math.sqrt(3.0)
-    return rng.normal(0.0, 1.0, 3) * sd
+def signal_dependent_noise(normal: FloatArray, force: FloatArray, coefficient: float) -> FloatArray:
+    """Isotropic noise of total s.d. ``coefficient`` × ‖force‖, N (Harris & Wolpert 1998).
+
+    ``normal`` holds standard normal draws of the shape of ``force`` (..., 3): the caller's
+    generator draws them (in blocks, per row), so one row's noise is its own stream's.
+    """
+    sd = coefficient * norm3(force) / math.sqrt(3.0)
+    return normal * sd[..., None]
 
 
 def saturate(force: FloatArray, limit: float) -> FloatArray:
-    """``force`` scaled down to norm ``limit`` if longer (a person's strength)."""
-    norm = float(np.linalg.norm(force))
-    return force * (limit / norm) if norm > limit else force
+    """``force`` scaled down to norm ``limit`` if longer (a person's strength). (..., 3)."""
+    return force * (limit / np.maximum(norm3(force), limit))[..., None]
 
 
 def minimum_jerk_duration(length: float, speed: float) -> float:
@@ -275,6 +301,11 @@ def draw_params(
 class Person:
     """A person as an operator: ``bind(env)``, ``reset(seed)``, ``__call__(obs, info)``.
 
+    Also a batch operator (:class:`pvf_gym.benchmark.operator.BatchOperator`):
+    ``reset_batch(seeds, mask)``, ``act_batch(obs, infos)``, ``intents``, the same person in
+    each of n rows. The single-env methods are a batch of one row, so both paths run the
+    one step of :meth:`act_batch`.
+
     Args:
         params: the person.
         habit: the person's own displacement of their route's mid point, m (3,).
@@ -282,8 +313,8 @@ class Person:
 
     Read-only attributes: :attr:`intent` (the task the person means now), :attr:`route` (the
     current plan's via points), :attr:`give` (how far the plan has given way to the guide),
-    :attr:`planned_point` (where the arm pulled toward at the last
-    step, after giving way), ``params``.
+    :attr:`planned_point` (where the arm pulled toward at the last step, after giving way),
+    ``params``; :attr:`intents` for a batch.
     """
 
     def __init__(
@@ -293,6 +324,7 @@ class Person:
         self.habit = np.zeros(3) if habit is None else np.asarray(habit, dtype=np.float64)
         self.name = name
         self._bound = False
+        self._n = 0
         self.reset()
 
     def __repr__(self) -> str:
@@ -308,74 +340,157 @@ class Person:
         self.goals = {t: np.asarray(base.task_goal(t), dtype=np.float64) for t in self.tasks}
         self.scene_map = SceneMap.from_scene(base.scene)
         self.delay_steps = int(round(self.params.delay / self.dt))
+        self._seen = None
         self._bound = True
+
+    # ------------------------------------------------------------------ what it shows
+    @property
+    def intents(self) -> list[str | None]:
+        """The task each row's person means now (None before the row's first step)."""
+        return [None if i < 0 else self.tasks[i] for i in self._intent.tolist()]
 
     @property
     def intent(self) -> str | None:
         """The task the person means now (after a change of mind, the new one)."""
-        return self._intent
+        self._check_single("intent")
+        return self.intents[0]
 
     @property
     def route(self) -> FloatArray | None:
         """The via points of the current plan, (P, 3) m; None before the first step."""
-        return None if self._via is None else self._via.copy()
+        self._check_single("route")
+        via = self._vias[0]
+        return None if via is None else via.copy()
 
     @property
     def give(self) -> FloatArray:
         """How far the planned point has given way to the guide (:func:`yield_step`), m."""
-        return self._offset.copy()
+        self._check_single("give")
+        return np.array(self._offset[0])
 
     @property
     def planned_point(self) -> FloatArray:
         """Where the arm pulled toward at the last step: the plan plus its give, m."""
-        return self._planned_point.copy()
+        self._check_single("planned_point")
+        return np.array(self._planned_point[0])
+
+    def _check_single(self, what: str) -> None:
+        if self._n != 1:
+            raise RuntimeError(
+                f"{self.name}: {what} is for one env, but the person drives {self._n} rows; "
+                "call reset(seed) to drive one, or read intents for the batch"
+            )
 
     # ------------------------------------------------------------------ episodes
     def reset(self, seed: int | None = None) -> None:
-        """Forget the last episode; ``seed`` fixes this episode's route, timing and noise."""
-        self._rng = np.random.default_rng(seed)
-        self._t = 0.0
-        self._plan: PlannedPath | None = None
-        self._via: FloatArray | None = None
-        self._intent: str | None = None
-        self._final: str | None = None
-        self._switch_time = math.inf
-        self._corrections = 0
-        self._offset = np.zeros(3)
-        self._planned_point = np.zeros(3)
-        self._seen: deque[NDArray[np.float64]] = deque()
-        self._changes = bool(self._rng.uniform() < self.params.change_of_mind)
-        self._switch_fraction = float(self._rng.uniform(*SWITCH_WINDOW))
+        """Forget the last episode; ``seed`` fixes this episode's route, timing and noise.
 
-    def _start(self, obs: FloatArray, info: Mapping[str, Any]) -> None:
-        """The first call of an episode: the intent, the first plan, the change of mind."""
+        One env is a batch of one row: ``reset_batch([seed], [True])``.
+        """
+        self.reset_batch([seed], np.ones(1, dtype=np.bool_))
+
+    def reset_batch(self, seeds: Sequence[int | None], mask: NDArray[np.bool_]) -> None:
+        """Row k starts a new episode with ``seeds[k]`` where ``mask[k]``.
+
+        The batch has ``len(mask)`` rows; a call that resets every row may change it (a new
+        batch), any other must keep it. A row's episode draws from its own generators,
+        spawned from its seed (``SeedSequence(seed).spawn(2)``: planning, motor noise), so
+        it does not depend on the other rows; ``None`` is a fresh nondeterministic seed.
+        """
+        mask = np.asarray(mask, dtype=np.bool_)
+        n = len(mask)
+        if len(seeds) != n:
+            raise ValueError(f"{len(seeds)} seeds for a mask of {n} rows")
+        if n != self._n:
+            if not mask.all():
+                raise ValueError(
+                    f"{self.name}: a batch of {self._n} rows got a mask of {n}; a new batch "
+                    "size needs every row reset"
+                )
+            self._allocate(n)
+        for k in np.flatnonzero(mask).tolist():
+            self._reset_row(k, seeds[k])
+
+    def _allocate(self, n: int) -> None:
+        """Per-row state for a batch of ``n`` rows (each row is reset before use)."""
+        self._n = n
+        self._rows = np.arange(n)
+        self._t = np.zeros(n)
+        self._steps = np.zeros(n, dtype=np.int64)
+        self._started = np.zeros(n, dtype=np.bool_)
+        self._intent = np.full(n, -1, dtype=np.int64)
+        self._final = np.full(n, -1, dtype=np.int64)
+        self._final_goal = np.zeros((n, 3))
+        self._switch_time = np.full(n, math.inf)
+        self._corrections = np.zeros(n, dtype=np.int64)
+        self._offset = np.zeros((n, 3))
+        self._planned_point = np.zeros((n, 3))
+        self._changes = np.zeros(n, dtype=np.bool_)
+        self._switch_fraction = np.zeros(n)
+        self._plans = PlanStack(n)
+        self._plan_list: list[PlannedPath | None] = [None] * n
+        self._vias: list[FloatArray | None] = [None] * n
+        self._plan_rngs: list[np.random.Generator] = [np.random.default_rng(0)] * n
+        self._noise_rngs: list[np.random.Generator] = [np.random.default_rng(0)] * n
+        self._noise = np.zeros((n, NOISE_BLOCK, 3))
+        self._cursor = np.zeros(n, dtype=np.int64)
+        self._seen: FloatArray | None = None
+
+    def _reset_row(self, k: int, seed: int | None) -> None:
+        """Row ``k`` forgets its episode and draws the next one's decisions and noise."""
+        plan_seed, noise_seed = np.random.SeedSequence(seed).spawn(2)
+        rng = np.random.default_rng(plan_seed)
+        self._plan_rngs[k] = rng
+        self._noise_rngs[k] = np.random.default_rng(noise_seed)
+        self._noise[k] = self._noise_rngs[k].standard_normal((NOISE_BLOCK, 3))
+        self._cursor[k] = 0
+        self._t[k] = 0.0
+        self._steps[k] = 0
+        self._started[k] = False
+        self._intent[k] = -1
+        self._final[k] = -1
+        self._switch_time[k] = math.inf
+        self._corrections[k] = 0
+        self._offset[k] = 0.0
+        self._planned_point[k] = 0.0
+        self._plan_list[k] = None
+        self._vias[k] = None
+        self._changes[k] = bool(rng.uniform() < self.params.change_of_mind)
+        self._switch_fraction[k] = float(rng.uniform(*SWITCH_WINDOW))
+
+    def _start(self, k: int, obs: FloatArray, task: str | None) -> None:
+        """Row ``k``'s first step of an episode: the intent, the first plan, the change of mind."""
         goal = obs[OBS_GOAL]
-        task = info.get("task")
         if task not in self.goals:
             task = min(self.goals, key=lambda t: float(np.linalg.norm(self.goals[t] - goal)))
-        self._final = str(task)
+        assert task is not None
         others = [t for t in self.tasks if t != task]
-        first = (
-            str(others[int(self._rng.integers(len(others)))]) if self._changes and others else task
-        )
-        self._intent = first
-        x = obs[OBS_WRIST]
-        self._plan = self._new_plan(x, self.goals[first], self.params.delay)
+        rng = self._plan_rngs[k]
+        first = str(others[int(rng.integers(len(others)))]) if self._changes[k] and others else task
+        self._final[k] = self.tasks.index(task)
+        self._final_goal[k] = self.goals[task]
+        self._intent[k] = self.tasks.index(first)
+        plan = self._new_plan(k, obs[OBS_WRIST], self.goals[first], self.params.delay)
         if first != task:
-            self._switch_time = self._plan.start_time + self._switch_fraction * self._plan.duration
+            self._switch_time[k] = plan.start_time + self._switch_fraction[k] * plan.duration
+        self._started[k] = True
 
-    def via_points(self, start: FloatArray, goal: FloatArray) -> FloatArray:
+    def via_points(
+        self, start: FloatArray, goal: FloatArray, rng: np.random.Generator | None = None
+    ) -> FloatArray:
         """The person's route from ``start`` to ``goal`` this episode: (P, 3) wrist positions.
 
         Out of the compartment (if the object is in one), a bowed mid point, the approach
         point in front of the goal's opening, the aimed goal. Via points scatter by
         ``route_scatter``; a draw that does not clear the scene is redrawn, and after
-        :data:`ROUTE_TRIES` the unscattered route is taken.
+        :data:`ROUTE_TRIES` the unscattered route is taken. ``rng`` is the episode's planning
+        generator (default: the single env's, row 0).
         """
+        rng = self._plan_rngs[0] if rng is None else rng
         m = self.scene_map
         p = self.params
         if float(np.linalg.norm(goal - start)) < NEAR_GOAL and m.clear(start, goal):
-            return np.array([start, goal + self._rng.normal(0.0, ENDPOINT_SCATTER, 3)])
+            return np.array([start, goal + rng.normal(0.0, ENDPOINT_SCATTER, 3)])
         exit_ = m.exit_point(start)
         approach = m.exit_point(goal)
         mid = 0.5 * (exit_ + approach) + self._bow(exit_, approach)
@@ -383,9 +498,9 @@ class Person:
         fixed = len(base) - 2
         for _ in range(ROUTE_TRIES):
             points = np.array(base)
-            points[fixed:] += self._rng.normal(0.0, p.route_scatter, (2, 3))
+            points[fixed:] += rng.normal(0.0, p.route_scatter, (2, 3))
             points[fixed] += self.habit
-            aim = goal + self._rng.normal(0.0, ENDPOINT_SCATTER, 3)
+            aim = goal + rng.normal(0.0, ENDPOINT_SCATTER, 3)
             route = np.vstack([points, aim])
             if m.route_clear(route[fixed - 1 : -1]):
                 return route
@@ -395,9 +510,10 @@ class Person:
         """The mid point's bow away from the obstacles, ``route_bow`` long (a habit of caution).
 
         Away from the obstacles' box centre, level (people carry a load around furniture,
-        not over it) and across the segment a→b; if the straight
-        segment a→b does not clear the scene, the smallest bow that makes both halves
-        clear (searched over directions across the segment) is added to it.
+        not over it) and across the segment a→b; if the straight segment a→b does not clear
+        the scene, the smallest bow that makes both halves clear is added to it: the sizes
+        :data:`BOW_SIZES` in turn, each over :data:`BOW_DIRECTIONS` directions across the
+        segment, those nearest ``away`` first (all candidates tested in one call).
         """
         m = self.scene_map
         mid = 0.5 * (a + b)
@@ -409,83 +525,144 @@ class Person:
         norm = float(np.linalg.norm(away))
         away = away / norm if norm > 1e-9 else np.zeros(3)
         bow = self.params.route_bow * away
-        if m.clear(a, mid + bow) and m.clear(mid + bow, b):
+        v = mid + bow
+        if m.clear_many(np.array([a, v]), np.array([v, b])).all():
             return bow
         helper = np.array([0.0, 0.0, 1.0]) if abs(axis[2]) < 0.9 else np.array([1.0, 0.0, 0.0])
         e1 = np.cross(axis, helper)
         e1 /= np.linalg.norm(e1)
         e2 = np.cross(axis, e1)
-        angles = np.linspace(0.0, 2.0 * np.pi, 16, endpoint=False)
-        for size in np.arange(0.05, 0.6, 0.05):
-            for angle in sorted(
-                angles, key=lambda q: -float((np.cos(q) * e1 + np.sin(q) * e2) @ away)
-            ):
-                extra = size * (np.cos(angle) * e1 + np.sin(angle) * e2)
-                v = mid + bow + extra
-                if m.clear(a, v) and m.clear(v, b):
-                    return bow + extra
-        return bow
+        angles = np.linspace(0.0, 2.0 * np.pi, BOW_DIRECTIONS, endpoint=False)
+        directions = np.cos(angles)[:, None] * e1 + np.sin(angles)[:, None] * e2
+        directions = directions[np.argsort(-dot3(directions, away), kind="stable")]
+        extras = (BOW_SIZES[:, None, None] * directions[None]).reshape(-1, 3)
+        vs = v + extras
+        ends = np.broadcast_to(a, vs.shape), np.broadcast_to(b, vs.shape)
+        clear = m.clear_many(np.vstack([ends[0], vs]), np.vstack([vs, ends[1]]))
+        both = np.flatnonzero(clear[: len(vs)] & clear[len(vs) :])
+        return bow + extras[both[0]] if len(both) else bow
 
-    def _new_plan(self, start: FloatArray, goal: FloatArray, start_time: float) -> PlannedPath:
-        """A minimum-jerk plan along :meth:`via_points` at the person's speed."""
-        via = self.via_points(np.asarray(start, dtype=np.float64), goal)
-        self._via = via
+    def _new_plan(
+        self, k: int, start: FloatArray, goal: FloatArray, start_time: float
+    ) -> PlannedPath:
+        """Row ``k``'s minimum-jerk plan along :meth:`via_points` at the person's speed."""
+        via = self.via_points(np.asarray(start, dtype=np.float64), goal, self._plan_rngs[k])
         length = float(np.sum(np.linalg.norm(np.diff(via, axis=0), axis=1)))
-        return PlannedPath(via, minimum_jerk_duration(length, self.params.speed), start_time)
+        plan = PlannedPath(via, minimum_jerk_duration(length, self.params.speed), start_time)
+        self._vias[k] = via
+        self._plan_list[k] = plan
+        self._plans.set(k, plan)
+        return plan
 
+    # ------------------------------------------------------------------ steps
     def __call__(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
+        """The action for one env: :meth:`act_batch` of a batch of one row."""
+        self._check_bound()
+        self._check_single("__call__")
+        infos = {"task": np.array([info.get("task")], dtype=object)}
+        return self.act_batch(np.asarray(obs)[None], infos)[0]
+
+    def _check_bound(self) -> None:
         if not self._bound:
             raise RuntimeError(
                 f"{self.name}: call bind(env) before the first step, so the person knows the "
                 "env's max_force, dt, tasks and scene (the benchmark does this itself)"
             )
-        now = np.asarray(obs, dtype=np.float64)
-        self._seen.append(now)
-        while len(self._seen) > self.delay_steps + 1:
-            self._seen.popleft()
-        seen = self._seen[0]
-        if self._plan is None:
-            self._start(now, info)
-        assert self._plan is not None and self._final is not None
-        p = self.params
-        if self._intent != self._final and self._t >= self._switch_time + p.delay:
-            here, _ = self._plan.at(self._t)
-            self._intent = self._final
-            self._plan = self._new_plan(here + self._offset, self.goals[self._final], self._t)
-            self._offset = np.zeros(3)
-        elif self._should_correct(seen):
-            self._plan = self._new_plan(seen[OBS_WRIST], self.goals[self._final], self._t)
-            self._offset = np.zeros(3)
-            self._corrections += 1
 
-        felt = seen[OBS_FORCE] * self.max_force
-        plan_then, _ = self._plan.at(self._t - p.delay)
-        target = give_target(felt, plan_then, seen[OBS_WRIST], p.reliance)
+    def act_batch(self, obs: NDArray[np.float32], infos: dict[str, Any]) -> NDArray[np.float32]:
+        """The (n, 3) actions of the n rows for their (n, obs_dim) observations.
+
+        ``infos`` is a vector env's info (``infos["task"][k]``, masked by ``infos["_task"]``
+        if present). Each row: the voluntary part (start, change of mind, corrections,
+        giving way) on the observation a delay ago, the impedance on the current one.
+        Elementwise over the rows, so row k's action depends on row k alone.
+        """
+        self._check_bound()
+        now = np.asarray(obs, dtype=np.float64)
+        n = self._n
+        if now.shape[0] != n:
+            raise ValueError(f"{self.name}: {now.shape[0]} observations for a batch of {n} rows")
+        p = self.params
+        rows = self._rows
+        depth = self.delay_steps + 1
+        if self._seen is None or self._seen.shape != (n, depth, now.shape[1]):
+            self._seen = np.zeros((n, depth, now.shape[1]))
+        steps = self._steps
+        self._seen[rows, steps % depth] = now
+        seen = self._seen[rows, np.maximum(steps - self.delay_steps, 0) % depth]
+        if not self._started.all():
+            for k in np.flatnonzero(~self._started).tolist():
+                self._start(k, now[k], _row_task(infos, k))
+        t = self._t
+        seen_wrist = seen[:, OBS_WRIST]
+        decided = self._intent == self._final
+        switching = ~decided & (t >= self._switch_time + p.delay)
+        correcting = (
+            decided
+            & (self._corrections < MAX_CORRECTIONS)
+            & (t >= self._plans.end_time + p.delay)
+            & (norm3(self._final_goal - seen_wrist) > CORRECTION_DISTANCE)
+            & (norm3(seen[:, OBS_VELOCITY]) < RESTING_SPEED)
+        )
+        if switching.any() or correcting.any():
+            self._replan(switching, correcting, seen_wrist)
+        felt = seen[:, OBS_FORCE] * self.max_force
+        pos, vel = self._plans.at(np.stack([t - p.delay, t]))
+        target = give_target(felt, pos[0], seen_wrist, p.reliance)
         self._offset = yield_step(self._offset, target, self.dt)
-        x_plan, v_plan = self._plan.at(self._t)
-        self._planned_point = x_plan + self._offset
-        force = impedance_force(p.arm_stiffness, p.arm_damping, self._planned_point, v_plan,
-                                now[OBS_WRIST], now[OBS_VELOCITY])  # fmt: skip
-        force = force + signal_dependent_noise(self._rng, force, p.signal_noise)
+        self._planned_point = pos[1] + self._offset
+        force = impedance_force(p.arm_stiffness, p.arm_damping, self._planned_point, vel[1],
+                                now[:, OBS_WRIST], now[:, OBS_VELOCITY])  # fmt: skip
+        normal = self._noise[rows, self._cursor]
+        force = force + signal_dependent_noise(normal, force, p.signal_noise)
         force = saturate(force, p.max_force)
-        self._t += self.dt
+        self._t = t + self.dt
+        self._steps = steps + 1
+        self._cursor += 1
+        if (self._cursor == NOISE_BLOCK).any():
+            for k in np.flatnonzero(self._cursor == NOISE_BLOCK).tolist():
+                self._noise[k] = self._noise_rngs[k].standard_normal((NOISE_BLOCK, 3))
+                self._cursor[k] = 0
         return np.clip(force / self.max_force, -1.0, 1.0).astype(np.float32)
 
-    def _should_correct(self, seen: FloatArray) -> bool:
-        """Whether the hand, as last seen, rests away from the goal after the plan: reach again."""
-        assert self._plan is not None and self._final is not None
-        return (
-            self._intent == self._final
-            and self._corrections < MAX_CORRECTIONS
-            and self._t >= self._plan.end_time + self.params.delay
-            and float(np.linalg.norm(self.goals[self._final] - seen[OBS_WRIST]))
-            > CORRECTION_DISTANCE
-            and float(np.linalg.norm(seen[OBS_VELOCITY])) < RESTING_SPEED
-        )
+    def _replan(
+        self, switching: NDArray[np.bool_], correcting: NDArray[np.bool_], seen_wrist: FloatArray
+    ) -> None:
+        """New plans toward the episode's goal: after a change of mind, or to correct.
+
+        A change of mind re-plans from the planned point now (the plan plus its give); a
+        correction, from the hand as last seen (it rests away from the goal after the plan).
+        Both start now and drop the give.
+        """
+        for k in np.flatnonzero(switching | correcting).tolist():
+            t = float(self._t[k])
+            plan = self._plan_list[k]
+            assert plan is not None
+            if switching[k]:
+                here, _ = plan.at(t)
+                start = here + self._offset[k]
+                self._intent[k] = self._final[k]
+            else:
+                start = seen_wrist[k]
+                self._corrections[k] += 1
+            self._new_plan(k, start, self._final_goal[k], t)
+            self._offset[k] = 0.0
 
     def parameters(self) -> dict[str, float]:
         """The person's parameters by name (the ``users.csv`` columns)."""
         return asdict(self.params)
+
+
+def _row_task(infos: Mapping[str, Any], k: int) -> str | None:
+    """Row ``k``'s task in a vector env's info, or None where the info has none."""
+    tasks = infos.get("task")
+    if tasks is None:
+        return None
+    present = infos.get("_task")
+    if present is not None and not bool(present[k]):
+        return None
+    value = tasks[k]
+    return value if isinstance(value, str) else None
 
 
 def make_person(

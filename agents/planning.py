@@ -10,11 +10,18 @@ Slow or cautious reaches are often not one smooth stroke but a series of overlap
 separated sub-movements, each close to minimum-jerk (Milner, Exp. Brain Res. 1992; Novak,
 Miller & Houk, Exp. Brain Res. 2002). :class:`SubMovementPath` is the separated case: the
 same path cut into strokes with pauses between them, for the "stop_and_go" operators.
+
+:class:`PlanStack` evaluates the single-stroke plans of many rows (copies of an env driven
+at once) in one set of array operations; it and :meth:`PlannedPath.at` share
+:func:`minimum_jerk`, :func:`progress` and :func:`interpolate`, elementwise on scalars or
+arrays, so a row of the stack is the same numbers as its plan alone.
 """
 
 from __future__ import annotations
 
+from bisect import bisect_left
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -23,12 +30,47 @@ from scipy.interpolate import CubicSpline
 FloatArray = NDArray[np.float64]
 
 
-def minimum_jerk(tau: float) -> tuple[float, float]:
-    """Fraction of the path done and its time derivative (per unit τ) at τ ∈ [0, 1]."""
-    t = min(max(tau, 0.0), 1.0)
-    s = t**3 * (10.0 - 15.0 * t + 6.0 * t * t)
-    ds = 30.0 * t * t * (1.0 - t) ** 2
+SAMPLES = 400
+"""Dense samples of every plan's spline (the same for all plans, so plans can be stacked)."""
+
+
+def minimum_jerk(tau: Any) -> tuple[Any, Any]:
+    """Fraction of the path done and its time derivative (per unit τ) at τ ∈ [0, 1].
+
+    s(τ) = 10τ³ − 15τ⁴ + 6τ⁵ (Flash & Hogan 1985), τ clipped to [0, 1]; elementwise on a
+    float or an array, with products only (no ``pow``), so the two agree bit for bit.
+    """
+    t = np.minimum(np.maximum(tau, 0.0), 1.0)
+    s = t * t * t * (10.0 - 15.0 * t + 6.0 * t * t)
+    ds = 30.0 * t * t * ((1.0 - t) * (1.0 - t))
     return s, ds
+
+
+def progress(t: Any, start_time: Any, duration: Any) -> tuple[Any, Any]:
+    """Fraction of a single-stroke plan done at ``t`` and its rate, 1/s (zero outside it).
+
+    Elementwise on floats or arrays (one entry per plan of a :class:`PlanStack`).
+    """
+    tau = (t - start_time) / duration
+    frac, dfrac = minimum_jerk(tau)
+    moving = (tau > 0.0) & (tau < 1.0)
+    return frac, np.where(moving, dfrac, 0.0) / duration
+
+
+def interpolate(
+    frac: Any, a0: Any, a1: Any, p0: FloatArray, p1: FloatArray
+) -> tuple[FloatArray, FloatArray]:
+    """Position at arc-length fraction ``frac`` between two dense samples, and the tangent.
+
+    The samples are at fractions ``a0 < frac <= a1`` (or ``frac = a0`` at the start), at
+    positions ``p0``, ``p1`` (..., 3); the tangent is d(position)/d(frac) on that piece.
+    Elementwise: scalars and one sample pair, or arrays over rows and their pairs.
+    """
+    span = np.maximum(np.asarray(a1) - a0, 1e-12)
+    w = np.asarray((frac - a0) / span)[..., None]
+    pos = (1.0 - w) * p0 + w * p1
+    tangent = (p1 - p0) / np.asarray(span)[..., None]
+    return pos, tangent
 
 
 class PlannedPath:
@@ -48,31 +90,29 @@ class PlannedPath:
         if chord[-1] <= 0.0:
             raise ValueError("via_points must not all coincide")
         curve = CubicSpline(chord / chord[-1], pts, bc_type="natural")
-        u = np.linspace(0.0, 1.0, 400)
+        u = np.linspace(0.0, 1.0, SAMPLES)
         dense = curve(u)
         arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))]
         self.length = float(arc[-1])
         self._arc = arc / arc[-1]
+        self._arc_list = self._arc.tolist()
         self._dense = dense
         self.duration = float(duration)
         self.start_time = float(start_time)
 
     def _progress(self, t: float) -> tuple[float, float]:
         """Fraction of the path done at ``t`` and its rate, 1/s (zero outside the motion)."""
-        tau = (t - self.start_time) / self.duration
-        frac, dfrac = minimum_jerk(tau)
-        if tau <= 0.0 or tau >= 1.0:
-            dfrac = 0.0
-        return frac, dfrac / self.duration
+        frac, rate = progress(t, self.start_time, self.duration)
+        return float(frac), float(rate)
 
     def point(self, frac: float) -> tuple[FloatArray, FloatArray]:
-        """Position at arc-length fraction ``frac`` and the path's tangent d(position)/d(frac)."""
-        i = int(np.clip(np.searchsorted(self._arc, frac) - 1, 0, len(self._arc) - 2))
-        a0, a1 = self._arc[i], self._arc[i + 1]
-        w = 0.0 if a1 == a0 else (frac - a0) / (a1 - a0)
-        pos = (1.0 - w) * self._dense[i] + w * self._dense[i + 1]
-        tangent = (self._dense[i + 1] - self._dense[i]) / max(a1 - a0, 1e-12)
-        return pos, tangent
+        """Position at arc-length fraction ``frac`` and the path's tangent d(position)/d(frac).
+
+        The piece is found by bisection on a list (a scalar search, no array call).
+        """
+        i = min(max(bisect_left(self._arc_list, frac) - 1, 0), SAMPLES - 2)
+        a = self._arc_list
+        return interpolate(frac, a[i], a[i + 1], self._dense[i], self._dense[i + 1])
 
     def at(self, t: float) -> tuple[FloatArray, FloatArray]:
         """(position, velocity) desired at time ``t`` (held at the ends outside the motion)."""
@@ -139,3 +179,54 @@ class SubMovementPath(PlannedPath):
         span = self._edges[i + 1] - self._edges[i]
         rate = 0.0 if tau >= 1.0 else span * ds / self._strokes[i]
         return float(self._edges[i] + span * s), float(rate)
+
+
+class PlanStack:
+    """The single-stroke :class:`PlannedPath` of each of n rows, evaluated for all at once.
+
+    A batched operator holds one plan per copy of the env; :meth:`at` gives every row's
+    desired position and velocity in one set of elementwise array operations (every plan
+    has :data:`SAMPLES` dense samples, so they stack). Row k's numbers depend only on row
+    k's plan and time, and are those of its plan's own :meth:`PlannedPath.at`.
+    """
+
+    def __init__(self, n: int) -> None:
+        self.arc = np.zeros((n, SAMPLES))
+        self.arc[:, 1:] = 1.0
+        self.dense = np.zeros((n, SAMPLES, 3))
+        self.start_time = np.zeros(n)
+        self.duration = np.ones(n)
+        self._base = (np.arange(n) * SAMPLES)[:, None]
+
+    def set(self, k: int, plan: PlannedPath) -> None:
+        """Row ``k`` follows ``plan`` from now on (a single stroke: not a SubMovementPath)."""
+        if type(plan)._progress is not PlannedPath._progress:
+            raise TypeError(f"a PlanStack holds single-stroke plans, not {type(plan).__name__}")
+        self.arc[k] = plan._arc
+        self.dense[k] = plan._dense
+        self.start_time[k] = plan.start_time
+        self.duration[k] = plan.duration
+
+    @property
+    def end_time(self) -> FloatArray:
+        """When each row's planned motion is over, (n,)."""
+        return np.asarray(self.start_time + self.duration)
+
+    def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(position, velocity) of every row at its time, ``t`` (m, n) → (m, n, 3) each.
+
+        Several times per row (e.g. now and a delay ago) in one call, broadcast over rows.
+        """
+        frac, rate = progress(t, self.start_time, self.duration)
+        below = self.arc[None] < frac[..., None]  # (m, n, SAMPLES)
+        i = np.minimum(np.maximum(below.sum(axis=-1) - 1, 0), SAMPLES - 2)
+        flat = (self._base[:, 0] + i).ravel()
+        arc = self.arc.reshape(-1)
+        dense = self.dense.reshape(-1, 3)
+        shape = i.shape
+        a0 = arc[flat].reshape(shape)
+        a1 = arc[flat + 1].reshape(shape)
+        p0 = dense[flat].reshape(*shape, 3)
+        p1 = dense[flat + 1].reshape(*shape, 3)
+        pos, tangent = interpolate(frac, a0, a1, p0, p1)
+        return pos, tangent * np.asarray(rate)[..., None]

@@ -41,38 +41,49 @@ def fibonacci_sphere(n: int) -> FloatArray:
 
 
 def segments_hit_boxes(
-    a: FloatArray, b: FloatArray, centers: FloatArray, rotations: FloatArray, halves: FloatArray
+    a: FloatArray,
+    b: FloatArray,
+    centers: FloatArray,
+    rotations: FloatArray,
+    halves: FloatArray,
+    margins: FloatArray | float = 0.0,
 ) -> NDArray[np.bool_]:
     """Which of the segments a[s]→b[s] meet any of the oriented boxes (slab test), (S,) bool.
 
     ``a``, ``b`` (S, 3); ``centers`` (B, 3), ``rotations`` (B, 3, 3) box-to-world, ``halves``
-    (B, 3) half sizes. All S × B pairs at once: a person's planning casts hundreds of rays
-    and candidate segments, and one array operation per step of the slab test is what makes
-    it cheap. The change to box coordinates is written out (no BLAS reduction), so a
-    segment's answer does not depend on which other segments share the call.
+    (B, 3) half sizes, grown by ``margins`` (a scalar, or (S,): each segment's own). All
+    S × B pairs at once: a person's planning casts hundreds of rays and candidate segments,
+    and one array operation per step of the slab test is what makes that cheap. The arrays
+    are laid out (axis, box, segment), so numpy's inner loops run over the segments; the
+    change to box coordinates is written out (no BLAS reduction), so a segment's answer
+    does not depend on which other segments share the call.
     """
     a = np.asarray(a, dtype=np.float64).reshape(-1, 3)
     b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
-    if len(centers) == 0:
-        return np.zeros(len(a), dtype=np.bool_)
-    ra = a[:, None, :] - centers[None]
-    rb = b[:, None, :] - centers[None]
-    la = ra[..., 0:1] * rotations[None, :, 0] + ra[..., 1:2] * rotations[None, :, 1]
-    la = la + ra[..., 2:3] * rotations[None, :, 2]
-    lb = rb[..., 0:1] * rotations[None, :, 0] + rb[..., 1:2] * rotations[None, :, 1]
-    lb = lb + rb[..., 2:3] * rotations[None, :, 2]
-    d = lb - la
+    n = len(a)
+    if len(centers) == 0 or n == 0:
+        return np.zeros(n, dtype=np.bool_)
+    ends = np.ascontiguousarray(np.concatenate([a, b]).T)  # (3, 2S)
+    rel = ends[:, None, :] - centers.T[:, :, None]  # (3, B, 2S)
+    axes = rotations.transpose(1, 2, 0)[:, :, :, None]  # (j, i, B, 1): R[b, j, i]
+    local = axes[0] * rel[0] + axes[1] * rel[1] + axes[2] * rel[2]  # (i, B, 2S)
+    la = local[:, :, :n]
+    d = local[:, :, n:] - la
+    half = halves.T[:, :, None] + np.asarray(margins, dtype=np.float64)
     small = np.abs(d) < 1e-12
     safe = np.where(small, 1.0, d)
-    t1 = (-halves - la) / safe
-    t2 = (halves - la) / safe
-    lo = np.where(small, -np.inf, np.minimum(t1, t2))
-    hi = np.where(small, np.inf, np.maximum(t1, t2))
-    outside = small & (np.abs(la) > halves)
-    t_in = lo.max(axis=2)
-    t_out = hi.min(axis=2)
-    hit = (t_in <= t_out) & (t_out >= 0.0) & (t_in <= 1.0) & ~outside.any(axis=2)
-    return np.asarray(hit.any(axis=1))
+    t1 = (-half - la) / safe
+    t2 = (half - la) / safe
+    lo = np.minimum(t1, t2)
+    hi = np.maximum(t1, t2)
+    lo[small] = -np.inf
+    hi[small] = np.inf
+    outside = small & (np.abs(la) > half)
+    t_in = np.maximum(np.maximum(lo[0], lo[1]), lo[2])
+    t_out = np.minimum(np.minimum(hi[0], hi[1]), hi[2])
+    parallel_out = outside[0] | outside[1] | outside[2]
+    hit = (t_in <= t_out) & (t_out >= 0.0) & (t_in <= 1.0) & ~parallel_out  # (B, S)
+    return np.asarray(hit.any(axis=0))
 
 
 def segment_hits_boxes(
@@ -131,38 +142,54 @@ class SceneMap:
         up = -gravity / norm if norm > 0.0 else np.array([0.0, 0.0, 1.0])
         return cls(c, r, h, obj - wrist, lower, upper, up)
 
-    def _hits(self, a: FloatArray, b: FloatArray, margin: float) -> bool:
-        return segment_hits_boxes(a, b, self.centers, self.rotations, self.halves + margin)
+    def clear_many(self, a: FloatArray, b: FloatArray) -> NDArray[np.bool_]:
+        """:meth:`clear` of each segment a[s]→b[s], (S, 3) each, in one test: (S,) bool.
+
+        The wrist's segments with the boxes grown by :data:`WRIST_CLEARANCE` and the held
+        object's (offset from the wrist) with them grown by :data:`OBJECT_CLEARANCE`, in one
+        :func:`segments_hit_boxes` call.
+        """
+        a = np.asarray(a, dtype=np.float64).reshape(-1, 3)
+        b = np.asarray(b, dtype=np.float64).reshape(-1, 3)
+        n = len(a)
+        margins = np.repeat([WRIST_CLEARANCE, OBJECT_CLEARANCE], n)
+        ends_a = np.concatenate([a, a + self.offset])
+        ends_b = np.concatenate([b, b + self.offset])
+        hit = segments_hit_boxes(ends_a, ends_b, self.centers, self.rotations, self.halves, margins)
+        return ~(hit[:n] | hit[n:])
 
     def clear(self, a: FloatArray, b: FloatArray) -> bool:
         """Whether the wrist can move a→b in a straight line with the object clear of everything."""
-        return not (
-            self._hits(a, b, WRIST_CLEARANCE)
-            or self._hits(a + self.offset, b + self.offset, OBJECT_CLEARANCE)
-        )
+        return bool(self.clear_many(a, b)[0])
 
     def route_clear(self, points: FloatArray) -> bool:
         """Whether every segment of a polyline of wrist positions is :meth:`clear`."""
-        return all(self.clear(points[i], points[i + 1]) for i in range(len(points) - 1))
+        points = np.asarray(points, dtype=np.float64)
+        return len(points) < 2 or bool(self.clear_many(points[:-1], points[1:]).all())
 
-    def inside(self, wrist: FloatArray) -> bool:
-        """Whether the held object is within the box around the obstacles (in a compartment)."""
-        p = wrist + self.offset
-        return bool(np.all(p > self.lower - EXIT_MARGIN) and np.all(p < self.upper + EXIT_MARGIN))
+    def inside(self, wrist: FloatArray) -> NDArray[np.bool_]:
+        """Whether the held object is within the box around the obstacles (in a compartment).
+
+        ``wrist`` (..., 3); the answer has its leading shape (a 0-d array for one wrist,
+        which is truthy as a bool is).
+        """
+        p = np.asarray(wrist, dtype=np.float64) + self.offset
+        above = p > self.lower - EXIT_MARGIN
+        below = p < self.upper + EXIT_MARGIN
+        return np.asarray(np.all(above & below, axis=-1))
 
     def opening(self, wrist: FloatArray) -> FloatArray | None:
         """The unit direction out of the compartment the object is in, or None if all is shut.
 
         The mean of the directions in which a ray from the object's centre runs
-        :data:`RAY_LENGTH` without meeting an obstacle.
+        :data:`RAY_LENGTH` without meeting an obstacle (all rays in one test).
         """
         p = wrist + self.offset
-        free = [
-            d
-            for d in fibonacci_sphere(RAY_DIRECTIONS)
-            if not self._hits(p, p + RAY_LENGTH * d, 0.0)
-        ]
-        if not free:
+        directions = fibonacci_sphere(RAY_DIRECTIONS)
+        hit = segments_hit_boxes(np.broadcast_to(p, directions.shape), p + RAY_LENGTH * directions,
+                                 self.centers, self.rotations, self.halves)  # fmt: skip
+        free = directions[~hit]
+        if len(free) == 0:
             return None
         mean = np.mean(free, axis=0)
         norm = float(np.linalg.norm(mean))
@@ -172,15 +199,14 @@ class SceneMap:
         """Where the wrist is once it has drawn the object straight out of its compartment.
 
         ``wrist`` itself if the object is not within the obstacles' box; else the wrist
-        moved along :meth:`opening` until the object is :data:`EXIT_MARGIN` beyond that box.
+        moved along :meth:`opening`, in 1 cm steps, until the object is
+        :data:`EXIT_MARGIN` beyond that box (all steps tested at once).
         """
         if not self.inside(wrist):
             return wrist.copy()
         out = self.opening(wrist)
         if out is None:
             return wrist.copy()
-        for step in np.arange(0.01, 1.0, 0.01):
-            candidate = wrist + step * out
-            if not self.inside(candidate):
-                return candidate
-        return wrist + out
+        candidates = wrist + np.arange(0.01, 1.0, 0.01)[:, None] * out
+        outside = np.flatnonzero(~self.inside(candidates))
+        return candidates[outside[0]] if len(outside) else wrist + out
