@@ -298,7 +298,8 @@ def _refill(
         infos = {k: v for k, v in new_infos.items() if not k.startswith("_")}
     else:
         for key in infos:
-            infos[key][rows] = new_infos[key][rows]
+            if not key.startswith("_"):  # the step's masks are all True and read-only
+                infos[key][rows] = new_infos[key][rows]
     running |= mask
     recorder.start(rows, infos)
     operators.reset(seeds, mask)

@@ -316,11 +316,17 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         return {k: info_value(v[i]) for k, v in infos.items() if not k.startswith("_")}
 
     def _with_masks(self, infos: dict[str, Any]) -> dict[str, Any]:
-        """Every key followed by its ``_key`` mask, all True: each copy reports every key."""
+        """Every key followed by its ``_key`` mask, all True: each copy reports every key.
+
+        The masks of a step are one read-only array (a mask is never written by its reader,
+        and twenty copies per step cost more than the rest of the step's Python).
+        """
+        mask = self._all.copy()
+        mask.flags.writeable = False
         out: dict[str, Any] = {}
         for key, value in infos.items():
             out[key] = value
-            out[f"_{key}"] = self._all.copy()
+            out[f"_{key}"] = mask
         return out
 
     @property

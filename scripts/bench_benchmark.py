@@ -1,0 +1,142 @@
+"""Episodes/s of the batched benchmark per core, against the raw ``mj_step`` limit, in one run.
+
+    .venv/bin/python scripts/bench_benchmark.py [--users 8 --episodes 4] [--batches 1,4,8,16,32]
+    .venv/bin/python scripts/bench_benchmark.py --study      # + the 10,080-episode study
+
+**Per core.** Each operator set runs the same design (users × the env's tasks × 3 modes ×
+episodes) in this process, one thread, through :class:`~pvf_gym.benchmark.backends.EpisodeWorker`
+exactly as a benchmark worker runs its chunks: the calibrated population (people), the
+shipped ``ppo`` operator, and a user's operator without ``act_batch`` (the tutorial's
+``SpringHand``, one call per copy). The population runs at every ``--batches`` size, the
+others at the default batch. Envs are built and code compiled on a warm-up design first.
+
+**The limit** is raw ``mj_step`` of the same scene (``scripts/bench_env.py``'s replay of
+the env's own states) divided by the physics steps of a mean episode of that design: the
+episodes/s a core would reach if it did nothing but step MuJoCo. Raw ``mj_step`` is
+measured before every operator run and the median taken, so the ratio is of one run.
+
+**The study** (``--study``): the population study of the scale page, 42 users × 2 tasks ×
+3 modes × 40 episodes, on 2 local workers at the default batch, as ``pvf benchmark`` runs
+it: wall time, episodes/s and the peak RSS of the workers.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import resource
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+from tqdm import tqdm
+
+from pvf_gym.benchmark.backends import EpisodeFailure, EpisodeWorker, batch_order
+from pvf_gym.benchmark.design import OperatorSpec, make_design
+from pvf_gym.benchmark.runner import DEFAULT_BATCH, Job, check_env, run_jobs
+from pvf_gym.cli.benchmark import population_specs
+
+ROOT = Path(__file__).resolve().parent.parent
+sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "docs" / "tutorials")]
+from bench_env import env_and_raw_rates  # noqa: E402
+
+MODES = ("none", "single", "multi")
+RAW_ENV_STEPS = 1500
+"""Env steps of each raw ``mj_step`` measurement (×frame_skip physics steps)."""
+
+
+def run_set(specs: list[OperatorSpec], tasks: tuple[str, ...], episodes: int, batch: int,
+            seed: int) -> tuple[float, float, int]:  # fmt: skip
+    """(episodes/s, mean env steps per episode, episodes) of one design in this process."""
+    design = make_design(specs, tasks, MODES, episodes, seed)
+    worker = EpisodeWorker(specs, [{}], batch=batch)
+    warm = make_design(specs, tasks, MODES, max(1, -(-batch // (len(specs) * len(tasks) * 3))),
+                       seed + 1000)  # fmt: skip
+    worker.run_many([(0, s) for s in warm])
+    chunks = batch_order([(0, s) for s in design], [{}], batch, 1)
+    rows: list[dict[str, Any]] = []
+    start = time.perf_counter()
+    for chunk in chunks:
+        for result in worker.run_many(chunk):
+            if isinstance(result, EpisodeFailure):
+                raise RuntimeError(result.describe())
+            rows.append(result[2])
+    seconds = time.perf_counter() - start
+    dt = worker.vecs[next(iter(worker.vecs))].unwrapped.envs[0].dt
+    mean_steps = statistics.fmean(r["time_s"] for r in rows) / dt
+    for vec in worker.vecs.values():
+        vec.close()
+    return len(rows) / seconds, mean_steps, len(rows)
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser.add_argument("--users", type=int, default=8)
+    parser.add_argument("--episodes", type=int, default=4)
+    parser.add_argument("--batches", default="1,4,8,16,32")
+    parser.add_argument("--study", action="store_true")
+    args = parser.parse_args()
+    tasks = check_env({}, "none")
+    from pvf_gym.envs.cupboard import CupboardEnv
+
+    frame_skip = CupboardEnv().frame_skip
+    sets: list[tuple[str, list[OperatorSpec], int]] = [
+        (f"population b={b}", population_specs(args.users, 0), int(b))
+        for b in args.batches.split(",")
+    ]
+    sets += [
+        ("ppo", [OperatorSpec("ppo", "agents.trained:load", {"name": "ppo"})], DEFAULT_BATCH),
+        ("user, no act_batch", [OperatorSpec("spring", "my_operator:make")], DEFAULT_BATCH),
+    ]
+    print(f"{os.cpu_count()} cores; load {os.getloadavg()[0]:.2f}; default batch {DEFAULT_BATCH}; "
+          f"{args.users} users x {len(tasks)} tasks x 3 modes x {args.episodes} episodes "
+          f"(ppo, user: 1 'user' x the same)")  # fmt: skip
+    raw_rates: list[float] = []
+    results = []
+    for name, specs, batch in tqdm(sets, desc="operator sets", leave=False):
+        raw_rates.append(env_and_raw_rates(RAW_ENV_STEPS, seed=len(raw_rates))[1])
+        episodes = args.episodes * (args.users if len(specs) == 1 else 1)
+        rate, steps, n = run_set(specs, tasks, episodes, batch, seed=0)
+        results.append((name, batch, rate, steps, n))
+    raw = statistics.median(raw_rates)
+    print(f"raw mj_step/s of the scene: median {raw:,.0f} of {len(raw_rates)} "
+          f"(min {min(raw_rates):,.0f}, max {max(raw_rates):,.0f}); frame_skip {frame_skip}")
+    print(f"{'operators':<22} {'batch':>5} {'episodes':>8} {'mean steps':>10} "
+          f"{'episodes/s':>10} {'limit':>7} {'ratio':>6}")  # fmt: skip
+    for name, batch, rate, steps, n in results:
+        limit = raw / (steps * frame_skip)
+        print(f"{name:<22} {batch:>5} {n:>8} {steps:>10.1f} {rate:>10.1f} {limit:>7.1f} "
+              f"{rate / limit:>6.2f}")  # fmt: skip
+    print(f"peak RSS of this process: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    if args.study:
+        study()
+
+
+def study() -> None:
+    """The 10,080-episode population study on 2 local workers at the default batch."""
+    specs = population_specs(42, 0)
+    tasks = check_env({}, "none")
+    design = make_design(specs, tasks, MODES, 40, 0)
+    with tempfile.TemporaryDirectory() as tmp:
+        bar = tqdm(total=len(design), unit="episode", desc="study")
+        start = time.perf_counter()
+        done, stats = run_jobs([Job(Path(tmp) / "study", design)], specs, 2, bar.update,
+                               batch=DEFAULT_BATCH)  # fmt: skip
+        wall = time.perf_counter() - start
+        bar.close()
+    assert done
+    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    ups = ", ".join(f"{s:.1f}" for s in stats.startup_s)
+    print(f"study: {len(design)} episodes on 2 workers, batch {DEFAULT_BATCH}: {wall:.1f} s wall "
+          f"({len(design) / wall:.1f} episodes/s; worker start-up {ups} s); "
+          f"peak worker RSS {rss:.0f} MB; load {os.getloadavg()[0]:.2f} at the end")  # fmt: skip
+
+
+if __name__ == "__main__":
+    main()
