@@ -216,3 +216,16 @@ def test_bad_batch_is_one_line_with_status_2(capsys: pytest.CaptureFixture[str])
     assert caught.value.code == 2
     err = capsys.readouterr().err.strip()
     assert err.count("\n") == 0 and "--batch must be >= 1, got 0" in err
+
+
+def test_cli_batch_sizes_write_the_same_episodes_and_users(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    base = ["benchmark", "--operators", "population", "--users", "2", "--episodes", "1",
+            "--modes", "none,multi", "--workers", "1", "--no-progress"]  # fmt: skip
+    assert main([*base, "--batch", "1", "--out", str(tmp_path / "b1")]) == 0
+    assert main([*base, "--out", str(tmp_path / "default")]) == 0
+    out = capsys.readouterr().out
+    assert "(local, batch 16 (default))" in out
+    for name in ("episodes.csv", "users.csv"):
+        assert (tmp_path / "b1" / name).read_bytes() == (tmp_path / "default" / name).read_bytes()
