@@ -229,3 +229,26 @@ def test_cli_batch_sizes_write_the_same_episodes_and_users(
     assert "(local, batch 16 (default))" in out
     for name in ("episodes.csv", "users.csv"):
         assert (tmp_path / "b1" / name).read_bytes() == (tmp_path / "default" / name).read_bytes()
+
+
+def test_an_env_id_without_a_vector_entry_point_runs_one_episode_at_a_time(
+    tmp_path: Path, user_ops: str
+) -> None:
+    """A user's registration of the env without ``vector_entry_point``: the single-env path."""
+    from gymnasium.envs.registration import register, registry
+
+    from pvf_gym.benchmark.runner import Job, run_jobs
+
+    plain = "TestBatch/PlainCupboard-v0"
+    if plain not in registry:
+        register(id=plain, entry_point="pvf_gym.envs.cupboard:CupboardEnv",
+                 max_episode_steps=pvf_gym.MAX_EPISODE_STEPS)  # fmt: skip
+    specs = [_specs(user_ops)[2]]
+    design = make_design(specs, ("upper",), ("none", "multi"), 2, 0)
+    worker = EpisodeWorker(specs, [{}], env_ids=[plain], batch=4)
+    assert not worker.vectorised(0)
+    done, _ = run_jobs([Job(tmp_path / "plain", design, {}, plain)], specs, 1, batch=4)
+    assert done
+    assert run_design(tmp_path / "vector", design, specs, workers=1, batch=4)
+    plain_rows = (tmp_path / "plain" / "episodes.csv").read_bytes()
+    assert plain_rows == (tmp_path / "vector" / "episodes.csv").read_bytes()
