@@ -36,7 +36,6 @@ The limits, with defaults inside the scripted population's ranges (:mod:`agents.
 
 from __future__ import annotations
 
-from collections import deque
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -82,8 +81,8 @@ class Limits:
         return {k: float(v) for k, v in asdict(self).items()}
 
 
-class LimitState:
-    """One episode's delay FIFO and last force; the same arithmetic in training and acting.
+class LimitRows:
+    """The delay FIFO and last force of n rows (episodes, one per env copy), vectorised.
 
     Actions are in the env's units (force / ``max_force``). The policy's command is the
     voluntary force: its change per step is bounded in Euclidean norm by
@@ -91,6 +90,11 @@ class LimitState:
     damping −b ẋ uses the newest (undelayed) observation's wrist velocity; the applied
     force, command plus damping, is again bounded by the force limit (and each component
     by 1, the env's box).
+
+    Every operation is elementwise over rows (norms written out), so a row's forces do not
+    depend on n or on the other rows: a batch of trained operators acts bit for bit as each
+    would alone. n is set by the first call and again by a :meth:`reset` of every row.
+    :class:`LimitState` is one row.
     """
 
     def __init__(self, limits: Limits, dt: float, max_force: float) -> None:
@@ -99,44 +103,112 @@ class LimitState:
         self.max_step = limits.max_force_rate_n_per_s * dt / max_force
         self.max_norm = limits.force_limit_n / max_force
         self.damping = limits.arm_damping_ns_per_m / max_force
-        self._obs: deque[NDArray[np.float32]] = deque(maxlen=self.delay + 1)
-        self.last = np.zeros(3, dtype=np.float64)
+        self._resize(0)
+
+    def _resize(self, n: int, width: int = 0) -> None:
+        self.n = n
+        self.fifo = np.zeros((n, self.delay + 1, width), dtype=np.float32)
+        self.head = np.zeros(n, dtype=np.int64)
+        self.last = np.zeros((n, 3), dtype=np.float64)
+        self.fresh = np.ones(n, dtype=np.bool_)
+
+    def _check(self, n: int, what: str) -> None:
+        if self.n == 0:
+            self._resize(n)
+        elif n != self.n:
+            raise ValueError(
+                f"{what} of {n} rows for limits of {self.n} rows; the number of rows is set "
+                "by a reset of every row (or the first call)"
+            )
+
+    def reset(self, mask: NDArray[np.bool_]) -> None:
+        """New episodes in the rows of ``mask``: each takes its next observation first."""
+        mask = np.asarray(mask, dtype=np.bool_)
+        if mask.all():
+            self._resize(len(mask))
+        self._check(len(mask), "a reset")
+        self.fresh[mask] = True
+
+    def observe(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+        """Push each row's observation (n, d); the observations ``delay`` steps old.
+
+        A fresh row fills its FIFO with this observation and starts from zero force.
+        """
+        self._check(len(obs), "observations")
+        rows = np.asarray(obs, dtype=np.float32)
+        if self.fifo.shape[2] != rows.shape[1]:
+            self.fifo = np.zeros((self.n, self.delay + 1, rows.shape[1]), dtype=np.float32)
+            self.fresh[:] = True
+        size = self.delay + 1
+        new = self.fresh
+        if new.any():
+            self.fifo[new] = rows[new][:, None, :]
+            self.head[new] = 0
+            self.last[new] = 0.0
+        old = ~new
+        if old.any():
+            self.head[old] = (self.head[old] + 1) % size
+            self.fifo[old, self.head[old]] = rows[old]
+        self.fresh = np.zeros(self.n, dtype=np.bool_)
+        every = np.arange(self.n)
+        return self.fifo[every, (self.head + 1) % size].copy()
+
+    def limit(self, actions: NDArray[Any]) -> NDArray[np.float32]:
+        """The forces the rows' people apply when their policy asks for ``actions`` (n, 3).
+
+        Call after :meth:`observe` of this step's observations, whose wrist velocities the
+        arm's damping acts on.
+        """
+        wanted = np.clip(np.asarray(actions, dtype=np.float64).reshape(self.n, 3), -1.0, 1.0)
+        step = wanted - self.last
+        size = _norms(step)
+        step = step * (self.max_step / np.where(size > self.max_step, size, self.max_step))[:, None]
+        self.last = _bounded(self.last + step, self.max_norm)
+        newest = self.fifo[np.arange(self.n), self.head]
+        velocity = newest[:, OBS_VELOCITY].astype(np.float64)
+        return _bounded(self.last - self.damping * velocity, self.max_norm).astype(np.float32)
+
+
+class LimitState:
+    """One episode's delay FIFO and last force: a :class:`LimitRows` of one row.
+
+    The same arithmetic in training (:class:`HumanLimits`) and acting
+    (:class:`agents.trained.LimitedOperator`).
+    """
+
+    def __init__(self, limits: Limits, dt: float, max_force: float) -> None:
+        self.limits = limits
+        self.rows = LimitRows(limits, dt, max_force)
+        self.delay = self.rows.delay
+
+    @property
+    def last(self) -> NDArray[np.float64]:
+        """The last voluntary force (env units)."""
+        return self.rows.last[0].copy() if self.rows.n else np.zeros(3)
 
     def reset(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """Fill the FIFO with the first observation, zero the force; the delayed obs."""
-        self._obs.clear()
-        for _ in range(self.delay + 1):
-            self._obs.append(np.array(obs, dtype=np.float32))
-        self.last = np.zeros(3, dtype=np.float64)
-        return self._obs[0].copy()
+        self.rows.reset(np.ones(1, dtype=np.bool_))
+        return self.rows.observe(np.asarray(obs, dtype=np.float32)[None])[0]
 
     def observe(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """Push the newest observation; the one ``delay`` steps old."""
-        self._obs.append(np.array(obs, dtype=np.float32))
-        return self._obs[0].copy()
+        return self.rows.observe(np.asarray(obs, dtype=np.float32)[None])[0]
 
     def limit(self, action: NDArray[Any]) -> NDArray[np.float32]:
-        """The force the person applies when the policy asks for ``action``.
+        """The force the person applies when the policy asks for ``action``."""
+        return self.rows.limit(np.asarray(action, dtype=np.float64).reshape(1, 3))[0]
 
-        Call after :meth:`reset` or :meth:`observe` of this step's observation, whose
-        wrist velocity the arm's damping acts on.
-        """
-        wanted = np.clip(np.asarray(action, dtype=np.float64).reshape(3), -1.0, 1.0)
-        step = wanted - self.last
-        size = float(np.linalg.norm(step))
-        if size > self.max_step:
-            step *= self.max_step / size
-        self.last = _bounded(self.last + step, self.max_norm)
-        velocity = self._obs[-1][OBS_VELOCITY].astype(np.float64)
-        applied = _bounded(self.last - self.damping * velocity, self.max_norm)
-        return applied.astype(np.float32)
+
+def _norms(rows: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The Euclidean norm of each row of (n, 3), written out (no BLAS reduction)."""
+    return np.sqrt(rows[:, 0] * rows[:, 0] + rows[:, 1] * rows[:, 1] + rows[:, 2] * rows[:, 2])
 
 
 def _bounded(force: NDArray[np.float64], max_norm: float) -> NDArray[np.float64]:
-    """``force`` scaled down to norm ``max_norm`` if longer, then clipped to the env's box."""
-    norm = float(np.linalg.norm(force))
-    if norm > max_norm:
-        force = force * (max_norm / norm)
+    """Each row of ``force`` scaled down to norm ``max_norm`` if longer, then clipped to the box."""
+    norm = _norms(force)
+    force = force * (max_norm / np.where(norm > max_norm, norm, max_norm))[:, None]
     return np.clip(force, -1.0, 1.0)
 
 

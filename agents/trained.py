@@ -35,7 +35,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from agents.limits import Limits, LimitState
+from agents.limits import LimitRows, Limits
 from pvf_gym import files
 from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_FORCE
 from pvf_gym.paths import asset_path
@@ -249,62 +249,10 @@ class TrainedOperator:
         return f"TrainedOperator({self.name!r}, algo={self.metadata.get('algo')!r})"
 
 
-class _LimitRows:
-    """The per-episode :class:`~agents.limits.LimitState` of each of n rows (copies).
-
-    n is fixed by the first call (:meth:`reset` or :meth:`observe`), and set anew by a
-    reset of every row (a new batch, :class:`~pvf_gym.benchmark.operator.BatchOperator`); a
-    row is fresh until its first observation after a reset, which fills its delay FIFO. A
-    row never reset is fresh too, as an operator called before its first ``reset`` is.
-    """
-
-    def __init__(self, limits: Limits, dt: float, max_force: float) -> None:
-        self.limits = limits
-        self.dt = dt
-        self.max_force = max_force
-        self.states: list[LimitState] = []
-        self.fresh: list[bool] = []
-
-    def _fix(self, n: int) -> None:
-        """Create the n rows on the first call; a later call must bring n rows too."""
-        if not self.states:
-            self.states = [LimitState(self.limits, self.dt, self.max_force) for _ in range(n)]
-            self.fresh = [True] * n
-        elif n != len(self.states):
-            raise ValueError(
-                f"a batch of {n} rows for an operator driving {len(self.states)} copies; "
-                "the number of rows is set by a reset_batch of every row (or the first act_batch)"
-            )
-
-    def reset(self, mask: NDArray[np.bool_]) -> None:
-        """Start new episodes in the rows of ``mask``: each takes its next observation first."""
-        if mask.all():
-            self.states = []
-        self._fix(len(mask))
-        for k in np.flatnonzero(mask):
-            self.fresh[int(k)] = True
-
-    def observe(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
-        """Push each row's observation; the (n, 15) observations ``delay`` steps old."""
-        self._fix(len(obs))
-        seen = np.empty(obs.shape, dtype=np.float32)
-        for k, state in enumerate(self.states):
-            seen[k] = state.reset(obs[k]) if self.fresh[k] else state.observe(obs[k])
-            self.fresh[k] = False
-        return seen
-
-    def limit(self, commands: NDArray[np.float64]) -> NDArray[np.float32]:
-        """Each row's applied force for its command (after :meth:`observe` of this step)."""
-        applied = np.empty((len(self.states), *ACTION_SHAPE), dtype=np.float32)
-        for k, state in enumerate(self.states):
-            applied[k] = state.limit(commands[k])
-        return applied
-
-
 def _predict_rows(policy: Policy, seen: NDArray[np.float32]) -> NDArray[np.float64]:
     """The policy's (n, 3) commands for n observations: one ``predict_batch`` if it has one.
 
-    Float64 holds every command exactly (float32 or not), as :meth:`LimitState.limit`
+    Float64 holds every command exactly (float32 or not), as :meth:`LimitRows.limit <agents.limits.LimitRows.limit>`
     reads it, so a policy without ``predict_batch`` acts as it did one row at a time.
     """
     predict_batch = getattr(policy, "predict_batch", None)
@@ -325,8 +273,9 @@ class LimitedOperator:
     observation FIFO, the last force), cleared by :meth:`reset`; the first call after a
     reset takes the episode's first observation.
 
-    As a batch operator it keeps one ``LimitState`` per row, started by ``reset_batch``;
-    the limits run row by row in Python and the policy once per step for all rows. The
+    As a batch operator it keeps the limits of every row in one
+    :class:`~agents.limits.LimitRows`, started by ``reset_batch``, vectorised like the
+    policy call, which runs once per step for all rows. The
     single-env ``reset``/``__call__`` is the same step on a one-row set of its own, so
     checking an operator with both interfaces (``check_operator``) does not mix them.
     """
@@ -339,8 +288,8 @@ class LimitedOperator:
         self.train_max_force = float(max_force)
         self.env_max_force = float(max_force)
         self._dt = float(dt)
-        self._single = _LimitRows(limits, self._dt, self.train_max_force)
-        self._batch = _LimitRows(limits, self._dt, self.train_max_force)
+        self._single = LimitRows(limits, self._dt, self.train_max_force)
+        self._batch = LimitRows(limits, self._dt, self.train_max_force)
 
     def bind(self, env: Any) -> None:
         """Act in ``env``: the limits at its ``dt``, the forces in its ``max_force`` units.
@@ -353,8 +302,8 @@ class LimitedOperator:
         base = env.unwrapped
         self.env_max_force = float(base.max_force)
         self._dt = float(base.dt)
-        self._single = _LimitRows(self.limits, self._dt, self.train_max_force)
-        self._batch = _LimitRows(self.limits, self._dt, self.train_max_force)
+        self._single = LimitRows(self.limits, self._dt, self.train_max_force)
+        self._batch = LimitRows(self.limits, self._dt, self.train_max_force)
 
     def reset(self, seed: int | None = None) -> None:
         """Forget the previous episode: the next call starts a new delay FIFO and force."""
@@ -368,7 +317,7 @@ class LimitedOperator:
         """
         self._batch.reset(_check_mask(seeds, mask))
 
-    def _step(self, rows: _LimitRows, obs: NDArray[np.float32]) -> NDArray[np.float32]:
+    def _step(self, rows: LimitRows, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """One step of ``rows``: delay each row's observation, one policy call, limit each."""
         obs = to_training_units(_rows(obs), self.env_max_force / self.train_max_force)
         applied = rows.limit(_predict_rows(self.policy, rows.observe(obs)))

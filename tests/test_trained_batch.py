@@ -132,7 +132,7 @@ def test_policy_without_predict_batch_and_fixed_row_count() -> None:
             alone[1].reset()
         expected = np.stack([op(row, {}) for op, row in zip(alone, obs, strict=True)])
         assert np.array_equal(batched.act_batch(obs, {}), expected)
-    with pytest.raises(ValueError, match="fixed by the first"):
+    with pytest.raises(ValueError, match="the number of rows is set by a reset of every row"):
         batched.act_batch(np.zeros((2, 15), np.float32), {})
     with pytest.raises(ValueError, match="one seed per row"):
         batched.reset_batch([0], np.ones(3, dtype=np.bool_))
