@@ -8,7 +8,9 @@ from pathlib import Path
 
 import pytest
 
-from pvf_gym.benchmark.backends import THREAD_VARS, BackendError, chunk_size
+from pvf_gym.benchmark.backends import CHUNK_BATCHES, THREAD_VARS, BackendError, batch_order
+from pvf_gym.benchmark.batch import env_group
+from pvf_gym.benchmark.design import OperatorSpec, make_design
 from pvf_gym.benchmark.runner import run_jobs
 from pvf_gym.cli import main
 
@@ -42,10 +44,24 @@ def test_an_unknown_backend_names_the_valid_ones() -> None:
         run_jobs([], [], 1, backend="dask")
 
 
-def test_ray_calls_carry_up_to_8_episodes_and_at_least_8_calls_per_worker() -> None:
-    assert chunk_size(10_000, 2) == 8
-    assert chunk_size(64, 2) == 4
-    assert chunk_size(5, 2) == 1
+def test_chunks_hold_one_operator_and_env_group_each_and_every_episode_once() -> None:
+    users = [OperatorSpec(f"u{i}", "agents:StraightPushOperator") for i in range(3)]
+    design = make_design(users, ("upper", "lower"), ("none", "single", "multi"), 5, 0,
+                         methods=("paper", "escape"))  # fmt: skip
+    todo = [(0, s) for s in design]
+    for batch, workers in ((4, 2), (16, 2), (1, 1)):
+        chunks = batch_order(todo, [{}], batch, workers)
+        flat = [item for chunk in chunks for item in chunk]
+        assert sorted(s.key for _, s in flat) == sorted(s.key for s in design)
+        for chunk in chunks:
+            assert len({(s.user, env_group({}, s.mode, s.method)) for _, s in chunk}) == 1
+            assert len(chunk) <= CHUNK_BATCHES * batch
+            order = [design.index(s) for _, s in chunk]
+            assert order == sorted(order), "a chunk keeps design order"
+        assert len(chunks) >= 2 * workers
+    escape = [s for s in design if s.method == "escape"]
+    assert env_group({}, "none", "") == env_group({}, "multi", "paper")
+    assert env_group({}, "multi", "escape") != env_group({}, "multi", "paper") and escape
 
 
 def test_train_on_ray_without_ray_is_one_line_saying_how_to_install(

@@ -1,18 +1,19 @@
 """Where the episodes of a benchmark run: a local process pool or Ray, same rows either way.
 
 Both backends run the same :class:`EpisodeWorker`, a long-lived object per worker process
-that pins BLAS and torch to one thread, builds each env (one per env-kwargs set and mode)
-and each operator once, and then runs episode after episode on them. Only the episode
-specs go out and only the finished rows come back; the main process stays the only
-writer of ``episodes.csv``, and its rows are the same bytes on either backend because
-each episode is a pure function of its spec (seeded operator, seeded env, one thread).
+that pins BLAS and torch to one thread, builds its vector envs and operators once, and
+then steps the episodes it is sent ``batch`` at a time (:mod:`pvf_gym.benchmark.batch`).
+Only the episode specs go out, in chunks of one operator's episodes of one env group
+(:func:`batch_order`), and only the finished rows come back; the main process stays the
+only writer of ``episodes.csv``, and its rows are the same bytes on either backend, at any
+batch size, because each episode is a pure function of its spec (seeded operator, seeded
+env copy, one thread).
 
 * ``local``: a ``spawn`` :class:`~concurrent.futures.ProcessPoolExecutor` whose
-  initializer builds the worker; ``2 × workers`` episodes in flight.
+  initializer builds the worker; ``2 × workers`` chunks in flight.
 * ``ray``: one Ray actor per worker (``num_cpus=1``) on an existing cluster
-  (``ray.init(address=...)``) or on a local Ray instance started here; episodes are sent
-  in small chunks, since a Ray call costs about a millisecond on top of the episode's
-  tens. Ray is an optional dependency (``pip install -e ".[ray]"``).
+  (``ray.init(address=...)``) or on a local Ray instance started here, two chunks in
+  flight per actor. Ray is an optional dependency (``pip install -e ".[ray]"``).
 
 The start-up of a worker (a fresh interpreter, imports, loading the compiled code, the
 first env) is paid once per worker, not per episode; every worker reports how long it took
