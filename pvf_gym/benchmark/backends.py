@@ -227,7 +227,7 @@ class EpisodeWorker:
     def _vector(self, job: int, spec: EpisodeSpec, n: int) -> Any:
         """The vector env of ``n`` copies for ``spec``'s env group in job ``job``."""
         group = env_group(self.env_kwargs[job], spec.mode, spec.method)
-        vec = self.vecs.get((job, group, n))
+        vec = self.vecs.pop((job, group, n), None)
         if vec is None:
             while len(self.vecs) >= MAX_VECTOR_ENVS:
                 self.vecs.pop(next(iter(self.vecs))).close()
@@ -235,7 +235,7 @@ class EpisodeWorker:
             kwargs.pop("assistance")
             vec = gym.make_vec(self.env_ids[job], num_envs=n, vectorization_mode="vector_entry_point",
                                autoreset_mode=AutoresetMode.DISABLED, num_threads=1, **kwargs)  # fmt: skip
-            self.vecs[(job, group, n)] = vec
+        self.vecs[(job, group, n)] = vec  # the most recently used last
         return vec
 
     def _bind_env(self, job: int) -> Any:
@@ -326,8 +326,9 @@ class EpisodeWorker:
         return None
 
 
-MAX_VECTOR_ENVS = 4
-"""Vector envs a worker keeps built (the most recent); older ones are closed."""
+MAX_VECTOR_ENVS = 3
+"""Vector envs a worker keeps built (the most recent); older ones are closed, so a worker's
+memory stays bounded however many env groups and jobs (sweep points) a run has."""
 DEFAULT_CAPACITY = 10_000
 """Steps recorded per episode of an env id registered without ``max_episode_steps``."""
 
@@ -335,12 +336,16 @@ DEFAULT_CAPACITY = 10_000
 def _partitions(
     items: Sequence[WorkItem], env_kwargs: Sequence[dict[str, Any]]
 ) -> list[tuple[int, list[EpisodeSpec]]]:
-    """``items`` split by (job, env group, operator), in order of first appearance."""
-    groups: dict[tuple[int, str, str], list[EpisodeSpec]] = {}
+    """``items`` split by (job, env group, operator), in order of first appearance.
+
+    Ordered by (job, env group) first, so a worker taking the chunks in turn needs few of
+    its vector envs at a time (:data:`MAX_VECTOR_ENVS`).
+    """
+    groups: dict[tuple[int, str], dict[str, list[EpisodeSpec]]] = {}
     for job, spec in items:
-        key = (job, env_group(env_kwargs[job], spec.mode, spec.method), spec.user)
-        groups.setdefault(key, []).append(spec)
-    return [(key[0], specs) for key, specs in groups.items()]
+        users = groups.setdefault((job, env_group(env_kwargs[job], spec.mode, spec.method)), {})
+        users.setdefault(spec.user, []).append(spec)
+    return [(job, specs) for (job, _), users in groups.items() for specs in users.values()]
 
 
 def batch_order(
