@@ -237,7 +237,7 @@ class TrainedOperator:
         return self.predict_batch(_one_row(obs))[0]
 
     def act_batch(self, obs: NDArray[np.float32], infos: dict[str, Any]) -> NDArray[np.float32]:
-        """The (n, 3) actions for n copies; ``infos`` is unused (see :meth:`__call__`)."""
+        """The (n, 3) actions for n copies; ``infos`` is unused (the policy sees only the observation, as in ``__call__``)."""
         rows = to_training_units(_rows(obs), self.env_max_force / self.train_max_force)
         return to_env_units(self.predict_batch(rows), self.train_max_force / self.env_max_force)
 
