@@ -64,7 +64,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from agents.planning import PlannedPath, PlanStack
+from agents.planning import PlannedPath, PlanStack, StepClock
 from agents.scene_map import SceneMap
 from pvf_gym.conventions import OBS_FORCE, OBS_GOAL, OBS_VELOCITY, OBS_WRIST
 
@@ -199,8 +199,13 @@ def arm_damping(stiffness: float, ratio: float, mass: float = ARM_MASS) -> float
 
 
 def dot3(a: FloatArray, b: FloatArray) -> FloatArray:
-    """a·b over the last axis of (..., 3) arrays, written out: elementwise, per row exact."""
-    return np.asarray(a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2])
+    """a·b over the last axis of (..., 3) arrays, written out: elementwise, per row exact.
+
+    (a₀b₀ + a₁b₁) + a₂b₂ in that order, from one product array (few temporaries: it runs
+    several times a step).
+    """
+    ab = np.multiply(a, b)
+    return np.asarray(ab[..., 0] + ab[..., 1] + ab[..., 2])
 
 
 def norm3(v: FloatArray) -> FloatArray:
@@ -239,10 +244,9 @@ def give_target(
     Zero with no felt force. Arrays (..., 3), one give per row.
     """
     norm = norm3(felt)
-    felt_any = norm > 1e-9
-    u = felt / np.where(felt_any, norm, 1.0)[..., None]
-    along = reliance * np.maximum(dot3(u, wrist - plan), 0.0)
-    return np.where(felt_any[..., None], along[..., None] * u, 0.0)
+    u = felt / np.maximum(norm, 1e-9)[..., None]
+    along = reliance * np.maximum(dot3(u, wrist - plan), 0.0) * (norm > 1e-9)
+    return along[..., None] * u
 
 
 def yield_step(
@@ -340,7 +344,8 @@ class Person:
         self.goals = {t: np.asarray(base.task_goal(t), dtype=np.float64) for t in self.tasks}
         self.scene_map = SceneMap.from_scene(base.scene)
         self.delay_steps = int(round(self.params.delay / self.dt))
-        self._seen = None
+        self._clock = StepClock(self.dt)
+        self._ring = None
         self._bound = True
 
     # ------------------------------------------------------------------ what it shows
@@ -414,27 +419,29 @@ class Person:
     def _allocate(self, n: int) -> None:
         """Per-row state for a batch of ``n`` rows (each row is reset before use)."""
         self._n = n
-        self._rows = np.arange(n)
-        self._t = np.zeros(n)
         self._steps = np.zeros(n, dtype=np.int64)
         self._started = np.zeros(n, dtype=np.bool_)
+        self._all_started = False
         self._intent = np.full(n, -1, dtype=np.int64)
         self._final = np.full(n, -1, dtype=np.int64)
         self._final_goal = np.zeros((n, 3))
-        self._switch_time = np.full(n, math.inf)
+        self._switch_ready = np.full(n, math.inf)
         self._corrections = np.zeros(n, dtype=np.int64)
         self._offset = np.zeros((n, 3))
         self._planned_point = np.zeros((n, 3))
         self._changes = np.zeros(n, dtype=np.bool_)
         self._switch_fraction = np.zeros(n)
-        self._plans = PlanStack(n)
+        self._plans = PlanStack(n, self.params.delay)
         self._plan_list: list[PlannedPath | None] = [None] * n
         self._vias: list[FloatArray | None] = [None] * n
         self._plan_rngs: list[np.random.Generator] = [np.random.default_rng(0)] * n
         self._noise_rngs: list[np.random.Generator] = [np.random.default_rng(0)] * n
         self._noise = np.zeros((n, NOISE_BLOCK, 3))
-        self._cursor = np.zeros(n, dtype=np.int64)
-        self._seen: FloatArray | None = None
+        self._noise_flat = self._noise.reshape(-1, 3)
+        self._noise_base = np.arange(n, dtype=np.int64) * NOISE_BLOCK
+        self._cursor = self._noise_base.copy()
+        self._refill_in = NOISE_BLOCK
+        self._ring: FloatArray | None = None
 
     def _reset_row(self, k: int, seed: int | None) -> None:
         """Row ``k`` forgets its episode and draws the next one's decisions and noise."""
@@ -443,13 +450,13 @@ class Person:
         self._plan_rngs[k] = rng
         self._noise_rngs[k] = np.random.default_rng(noise_seed)
         self._noise[k] = self._noise_rngs[k].standard_normal((NOISE_BLOCK, 3))
-        self._cursor[k] = 0
-        self._t[k] = 0.0
+        self._cursor[k] = self._noise_base[k]
         self._steps[k] = 0
         self._started[k] = False
+        self._all_started = False
         self._intent[k] = -1
         self._final[k] = -1
-        self._switch_time[k] = math.inf
+        self._switch_ready[k] = math.inf
         self._corrections[k] = 0
         self._offset[k] = 0.0
         self._planned_point[k] = 0.0
@@ -472,7 +479,8 @@ class Person:
         self._intent[k] = self.tasks.index(first)
         plan = self._new_plan(k, obs[OBS_WRIST], self.goals[first], self.params.delay)
         if first != task:
-            self._switch_time[k] = plan.start_time + self._switch_fraction[k] * plan.duration
+            switch_time = plan.start_time + self._switch_fraction[k] * plan.duration
+            self._switch_ready[k] = switch_time + self.params.delay
         self._started[k] = True
 
     def via_points(
@@ -551,7 +559,7 @@ class Person:
         plan = PlannedPath(via, minimum_jerk_duration(length, self.params.speed), start_time)
         self._vias[k] = via
         self._plan_list[k] = plan
-        self._plans.set(k, plan)
+        self._plans.set(k, plan, int(self._steps[k]), self._clock)
         return plan
 
     # ------------------------------------------------------------------ steps
@@ -583,69 +591,98 @@ class Person:
         if now.shape[0] != n:
             raise ValueError(f"{self.name}: {now.shape[0]} observations for a batch of {n} rows")
         p = self.params
-        rows = self._rows
-        depth = self.delay_steps + 1
-        if self._seen is None or self._seen.shape != (n, depth, now.shape[1]):
-            self._seen = np.zeros((n, depth, now.shape[1]))
         steps = self._steps
-        self._seen[rows, steps % depth] = now
-        seen = self._seen[rows, np.maximum(steps - self.delay_steps, 0) % depth]
-        if not self._started.all():
+        ring = self._ring_for(now.shape[1])
+        if not self._all_started:
             for k in np.flatnonzero(~self._started).tolist():
+                ring[self._ring_base[k] : self._ring_base[k] + self.delay_steps + 1] = now[k]
+                self._slot[k] = self._ring_base[k]
                 self._start(k, now[k], _row_task(infos, k))
-        t = self._t
+            self._all_started = True
+        ring[self._slot] = now
+        self._slot = self._ring_next[self._slot]
+        seen = ring[self._slot]
+        t = self._clock.at(steps)
         seen_wrist = seen[:, OBS_WRIST]
-        decided = self._intent == self._final
-        switching = ~decided & (t >= self._switch_time + p.delay)
-        correcting = (
-            decided
-            & (self._corrections < MAX_CORRECTIONS)
-            & (t >= self._plans.end_time + p.delay)
-            & (norm3(self._final_goal - seen_wrist) > CORRECTION_DISTANCE)
-            & (norm3(seen[:, OBS_VELOCITY]) < RESTING_SPEED)
-        )
-        if switching.any() or correcting.any():
-            self._replan(switching, correcting, seen_wrist)
+        switching = t >= self._switch_ready
+        correcting = t >= self._plans.ready
+        if np.count_nonzero(correcting):
+            correcting &= (
+                (self._intent == self._final)
+                & (self._corrections < MAX_CORRECTIONS)
+                & (norm3(self._final_goal - seen_wrist) > CORRECTION_DISTANCE)
+                & (norm3(seen[:, OBS_VELOCITY]) < RESTING_SPEED)
+            )
+        if np.count_nonzero(switching) or np.count_nonzero(correcting):
+            self._replan(switching, correcting, seen_wrist, t)
+        plan = self._plans.at(steps)
         felt = seen[:, OBS_FORCE] * self.max_force
-        pos, vel = self._plans.at(np.stack([t - p.delay, t]))
-        target = give_target(felt, pos[0], seen_wrist, p.reliance)
+        target = give_target(felt, plan[:, 0:3], seen_wrist, p.reliance)
         self._offset = yield_step(self._offset, target, self.dt)
-        self._planned_point = pos[1] + self._offset
-        force = impedance_force(p.arm_stiffness, p.arm_damping, self._planned_point, vel[1],
+        self._planned_point = plan[:, 3:6] + self._offset
+        force = impedance_force(p.arm_stiffness, p.arm_damping, self._planned_point, plan[:, 6:9],
                                 now[:, OBS_WRIST], now[:, OBS_VELOCITY])  # fmt: skip
-        normal = self._noise[rows, self._cursor]
-        force = force + signal_dependent_noise(normal, force, p.signal_noise)
+        force += signal_dependent_noise(self._noise_flat[self._cursor], force, p.signal_noise)
         force = saturate(force, p.max_force)
-        self._t = t + self.dt
         self._steps = steps + 1
         self._cursor += 1
-        if (self._cursor == NOISE_BLOCK).any():
-            for k in np.flatnonzero(self._cursor == NOISE_BLOCK).tolist():
-                self._noise[k] = self._noise_rngs[k].standard_normal((NOISE_BLOCK, 3))
-                self._cursor[k] = 0
-        return np.clip(force / self.max_force, -1.0, 1.0).astype(np.float32)
+        self._refill_in -= 1
+        if self._refill_in <= 0:
+            self._refill_noise()
+        force /= self.max_force
+        return np.minimum(np.maximum(force, -1.0, out=force), 1.0, out=force).astype(np.float32)
+
+    def _ring_for(self, width: int) -> FloatArray:
+        """The rows' last ``delay_steps + 1`` observations, (n × depth, width), flat.
+
+        Row k writes its step s to slot ``k * depth + s % depth`` (``_slot``, which steps on
+        through ``_ring_next``); a row's first observation fills all of its slots, so the
+        slot after the one written at step s holds the observation of step
+        max(s − delay_steps, 0): what the row sees a delay late.
+        """
+        depth = self.delay_steps + 1
+        if self._ring is None or self._ring.shape != (self._n * depth, width):
+            self._ring = np.zeros((self._n * depth, width))
+            self._ring_base = np.arange(self._n, dtype=np.int64) * depth
+            slots = np.arange(self._n * depth, dtype=np.int64)
+            self._ring_next = slots - slots % depth + (slots % depth + 1) % depth
+            self._slot = self._ring_base + self._steps % depth
+        return self._ring
+
+    def _refill_noise(self) -> None:
+        """A new block of motor noise for the rows that have used theirs up."""
+        used = self._cursor - self._noise_base
+        for k in np.flatnonzero(used == NOISE_BLOCK).tolist():
+            self._noise[k] = self._noise_rngs[k].standard_normal((NOISE_BLOCK, 3))
+            self._cursor[k] = self._noise_base[k]
+        self._refill_in = NOISE_BLOCK - int((self._cursor - self._noise_base).max())
 
     def _replan(
-        self, switching: NDArray[np.bool_], correcting: NDArray[np.bool_], seen_wrist: FloatArray
+        self,
+        switching: NDArray[np.bool_],
+        correcting: NDArray[np.bool_],
+        seen_wrist: FloatArray,
+        t: FloatArray,
     ) -> None:
         """New plans toward the episode's goal: after a change of mind, or to correct.
 
         A change of mind re-plans from the planned point now (the plan plus its give); a
         correction, from the hand as last seen (it rests away from the goal after the plan).
-        Both start now and drop the give.
+        Both start now (``t``, each row's time) and drop the give.
         """
         for k in np.flatnonzero(switching | correcting).tolist():
-            t = float(self._t[k])
+            now = float(t[k])
             plan = self._plan_list[k]
             assert plan is not None
             if switching[k]:
-                here, _ = plan.at(t)
+                here, _ = plan.at(now)
                 start = here + self._offset[k]
                 self._intent[k] = self._final[k]
+                self._switch_ready[k] = math.inf
             else:
                 start = seen_wrist[k]
                 self._corrections[k] += 1
-            self._new_plan(k, start, self._final_goal[k], t)
+            self._new_plan(k, start, self._final_goal[k], now)
             self._offset[k] = 0.0
 
     def parameters(self) -> dict[str, float]:

@@ -11,14 +11,18 @@ separated sub-movements, each close to minimum-jerk (Milner, Exp. Brain Res. 199
 Miller & Houk, Exp. Brain Res. 2002). :class:`SubMovementPath` is the separated case: the
 same path cut into strokes with pauses between them, for the "stop_and_go" operators.
 
-:class:`PlanStack` evaluates the single-stroke plans of many rows (copies of an env driven
-at once) in one set of array operations; it and :meth:`PlannedPath.at` share
-:func:`minimum_jerk`, :func:`progress` and :func:`interpolate`, elementwise on scalars or
-arrays, so a row of the stack is the same numbers as its plan alone.
+:class:`PlanStack` holds the single-stroke plans of many rows (copies of an env driven
+at once), each tabulated when it is made at the times its row will ask for (the steps of a
+:class:`StepClock`), so that a step reads every row's desired point with one fancy index
+instead of evaluating splines. The table comes from :meth:`PlannedPath.at_many`, which
+shares :func:`minimum_jerk`, :func:`progress` and :func:`interpolate` with
+:meth:`PlannedPath.at`, elementwise on scalars or arrays, so a row of the stack is the
+same numbers as its plan alone.
 """
 
 from __future__ import annotations
 
+import math
 from bisect import bisect_left
 from collections.abc import Sequence
 from typing import Any
@@ -32,6 +36,9 @@ FloatArray = NDArray[np.float64]
 
 SAMPLES = 400
 """Dense samples of every plan's spline (the same for all plans, so plans can be stacked)."""
+SAMPLE_POINTS = np.linspace(0.0, 1.0, SAMPLES)
+"""Where on the chord-length parameter the spline is sampled (computed once, read-only)."""
+SAMPLE_POINTS.flags.writeable = False
 
 
 def minimum_jerk(tau: Any) -> tuple[Any, Any]:
@@ -86,13 +93,12 @@ class PlannedPath:
             raise ValueError(f"via_points must be (P>=2, 3), got shape {pts.shape}")
         if not duration > 0.0:
             raise ValueError(f"duration={duration!r} must be > 0")
-        chord = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))]
+        chord = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(pts, axis=0), axis=1))))
         if chord[-1] <= 0.0:
             raise ValueError("via_points must not all coincide")
         curve = CubicSpline(chord / chord[-1], pts, bc_type="natural")
-        u = np.linspace(0.0, 1.0, SAMPLES)
-        dense = curve(u)
-        arc = np.r_[0.0, np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))]
+        dense = curve(SAMPLE_POINTS)
+        arc = np.concatenate(([0.0], np.cumsum(np.linalg.norm(np.diff(dense, axis=0), axis=1))))
         self.length = float(arc[-1])
         self._arc = arc / arc[-1]
         self._arc_list = self._arc.tolist()
@@ -119,6 +125,24 @@ class PlannedPath:
         frac, rate = self._progress(t)
         pos, tangent = self.point(frac)
         return pos, tangent * rate
+
+    def at_many(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """:meth:`at` of each of the times ``t`` (m,): positions and velocities, (m, 3) each.
+
+        Single-stroke plans only; the same elementwise functions as :meth:`at` on arrays (the
+        piece by ``searchsorted``, as ``bisect_left`` finds it), so each row is the same
+        numbers as :meth:`at` of its time.
+        """
+        if type(self)._progress is not PlannedPath._progress:
+            raise TypeError(f"at_many is for single-stroke plans, not {type(self).__name__}")
+        frac, rate = progress(np.asarray(t, dtype=np.float64), self.start_time, self.duration)
+        i = np.minimum(
+            np.maximum(np.searchsorted(self._arc, frac, side="left") - 1, 0), SAMPLES - 2
+        )
+        pos, tangent = interpolate(
+            frac, self._arc[i], self._arc[i + 1], self._dense[i], self._dense[i + 1]
+        )
+        return pos, tangent * rate[:, None]
 
     @property
     def end_time(self) -> float:
@@ -181,52 +205,121 @@ class SubMovementPath(PlannedPath):
         return float(self._edges[i] + span * s), float(rate)
 
 
-class PlanStack:
-    """The single-stroke :class:`PlannedPath` of each of n rows, evaluated for all at once.
+def step_times(dt: float, count: int) -> FloatArray:
+    """The clock of a stepped operator: 0, dt, 2 dt, ... for ``count`` steps, (count,) s.
 
-    A batched operator holds one plan per copy of the env; :meth:`at` gives every row's
-    desired position and velocity in one set of elementwise array operations (every plan
-    has :data:`SAMPLES` dense samples, so they stack). Row k's numbers depend only on row
-    k's plan and time, and are those of its plan's own :meth:`PlannedPath.at`.
+    Each time is the previous one plus ``dt`` (``t += dt``, accumulated in order, not
+    ``k * dt``), so a row's time is the same float whichever path steps it.
+    """
+    increments = np.full(max(count, 1), float(dt))
+    increments[0] = 0.0
+    return np.add.accumulate(increments)[:count]
+
+
+class StepClock:
+    """The times of a stepped operator's steps: 0, dt, 2 dt, ... (:func:`step_times`).
+
+    A row's time at its step s is ``clock.at(s)``: the same float on every path, and the
+    times a :class:`PlanStack` tabulates its plans at. It grows as the rows need it.
     """
 
-    def __init__(self, n: int) -> None:
-        self.arc = np.zeros((n, SAMPLES))
-        self.arc[:, 1:] = 1.0
-        self.dense = np.zeros((n, SAMPLES, 3))
-        self.start_time = np.zeros(n)
-        self.duration = np.ones(n)
-        self._base = (np.arange(n) * SAMPLES)[:, None]
+    def __init__(self, dt: float, count: int = 512) -> None:
+        self.dt = float(dt)
+        self.times = step_times(self.dt, count)
 
-    def set(self, k: int, plan: PlannedPath) -> None:
-        """Row ``k`` follows ``plan`` from now on (a single stroke: not a SubMovementPath)."""
+    def at(self, steps: NDArray[np.int64]) -> FloatArray:
+        """The time at each of ``steps``, s (the shape of ``steps``)."""
+        try:
+            return self.times[steps]
+        except IndexError:
+            self.extend(int(np.max(steps)) + 1)
+            return self.times[steps]
+
+    def span(self, first: int, count: int) -> FloatArray:
+        """The times of the ``count`` steps from ``first`` on, (count,) s."""
+        self.extend(first + count)
+        return self.times[first : first + count]
+
+    def extend(self, count: int) -> None:
+        """Make the clock at least ``count`` steps long, continuing its accumulation."""
+        size = len(self.times)
+        if count > size:
+            tail = np.full(max(count, 2 * size) - size + 1, self.dt)
+            tail[0] = self.times[-1]
+            self.times = np.concatenate([self.times, np.add.accumulate(tail)[1:]])
+
+
+class PlanStack:
+    """The single-stroke :class:`PlannedPath` of each of n rows, tabulated at their steps.
+
+    A batched operator steps every row on a :class:`StepClock` and asks each row's plan
+    for its position a ``lag`` ago and its position and velocity now. Those times are known
+    when the plan is made, so :meth:`set` works the values out with
+    :meth:`PlannedPath.at_many` for every step from then until the lagged time too is past
+    the plan's end (the plan holds its end values from there on), and a step reads all
+    rows from the table in one fancy index (:meth:`at`) instead of evaluating the splines.
+    Row k's numbers depend only on row k's plan and step, and are those of its plan's own
+    :meth:`PlannedPath.at` at ``clock.at(s) - lag`` and ``clock.at(s)``.
+    """
+
+    WIDTH = 9
+    """Columns of a table row: position a lag ago, position now, velocity now."""
+
+    def __init__(self, n: int, lag: float) -> None:
+        self.lag = float(lag)
+        self.ready = np.full(n, np.inf)
+        self._n = n
+        self._first = np.zeros(n, dtype=np.int64)
+        self._last = np.zeros(n, dtype=np.int64)
+        self._table = np.zeros((n, 0, self.WIDTH))
+        self._allocate_table(1)
+
+    def _allocate_table(self, length: int) -> None:
+        """Room for ``length`` steps per row, the rows' tables kept."""
+        old = self._table
+        self._table = np.zeros((self._n, length, self.WIDTH))
+        self._table[:, : old.shape[1]] = old
+        self._flat = self._table.reshape(-1, self.WIDTH)
+        base = np.arange(self._n, dtype=np.int64) * length
+        self._shift = base - self._first
+        self._stop = base + self._last
+
+    def set(self, k: int, plan: PlannedPath, step: int, clock: StepClock) -> None:
+        """Row ``k`` follows ``plan`` from its step ``step`` (now) on: tabulate the plan.
+
+        The table runs to the first step whose lagged time has τ ≥ 1 (the same expression
+        as :func:`progress`), after which both times are past the end and every value is
+        the held end value, so later steps read that last row.
+        """
         if type(plan)._progress is not PlannedPath._progress:
             raise TypeError(f"a PlanStack holds single-stroke plans, not {type(plan).__name__}")
-        self.arc[k] = plan._arc
-        self.dense[k] = plan._dense
-        self.start_time[k] = plan.start_time
-        self.duration[k] = plan.duration
+        left = plan.end_time + self.lag - float(clock.span(step, 1)[0])
+        length = max(int(math.ceil(left / clock.dt)) + 2, 1)
+        while True:
+            times = clock.span(step, length)
+            done = np.flatnonzero((times - self.lag - plan.start_time) / plan.duration >= 1.0)
+            if len(done):
+                length = int(done[0]) + 1
+                times = times[:length]
+                break
+            length *= 2
+        pos, vel = plan.at_many(np.concatenate([times - self.lag, times]))
+        if length > self._table.shape[1]:
+            self._allocate_table(max(length, 2 * self._table.shape[1]))
+        row = self._table[k, :length]
+        row[:, 0:3] = pos[:length]
+        row[:, 3:6] = pos[length:]
+        row[:, 6:9] = vel[length:]
+        self._first[k] = step
+        self._last[k] = length - 1
+        width = self._table.shape[1]
+        self._shift[k] = k * width - step
+        self._stop[k] = k * width + length - 1
+        self.ready[k] = plan.end_time + self.lag
 
-    @property
-    def end_time(self) -> FloatArray:
-        """When each row's planned motion is over, (n,)."""
-        return np.asarray(self.start_time + self.duration)
+    def at(self, steps: NDArray[np.int64]) -> FloatArray:
+        """Every row's table row at its step: (n, 9), :data:`WIDTH` columns.
 
-    def at(self, t: FloatArray) -> tuple[FloatArray, FloatArray]:
-        """(position, velocity) of every row at its time, ``t`` (m, n) → (m, n, 3) each.
-
-        Several times per row (e.g. now and a delay ago) in one call, broadcast over rows.
+        Columns 0:3 the position a lag ago, 3:6 the position now, 6:9 the velocity now.
         """
-        frac, rate = progress(t, self.start_time, self.duration)
-        below = self.arc[None] < frac[..., None]  # (m, n, SAMPLES)
-        i = np.minimum(np.maximum(below.sum(axis=-1) - 1, 0), SAMPLES - 2)
-        flat = (self._base[:, 0] + i).ravel()
-        arc = self.arc.reshape(-1)
-        dense = self.dense.reshape(-1, 3)
-        shape = i.shape
-        a0 = arc[flat].reshape(shape)
-        a1 = arc[flat + 1].reshape(shape)
-        p0 = dense[flat].reshape(*shape, 3)
-        p1 = dense[flat + 1].reshape(*shape, 3)
-        pos, tangent = interpolate(frac, a0, a1, p0, p1)
-        return pos, tangent * np.asarray(rate)[..., None]
+        return self._flat[np.minimum(steps + self._shift, self._stop)]

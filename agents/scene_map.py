@@ -29,6 +29,8 @@ RAY_DIRECTIONS = 200
 """Directions sampled on the sphere (a Fibonacci lattice) to find an opening."""
 EXIT_MARGIN = 0.03
 """How far beyond the obstacles' bounding box an approach point lies, m."""
+EXIT_CACHE = 64
+"""Wrists whose :meth:`SceneMap.exit_point` a scene map remembers (the goals among them)."""
 
 
 def fibonacci_sphere(n: int) -> FloatArray:
@@ -111,6 +113,9 @@ class SceneMap:
     lower: FloatArray
     upper: FloatArray
     up: FloatArray = field(default_factory=lambda: np.array([0.0, 0.0, 1.0]))
+    _exits: dict[bytes, FloatArray] = field(
+        default_factory=dict, init=False, repr=False, compare=False
+    )
 
     @classmethod
     def from_scene(cls, scene: object) -> SceneMap:
@@ -200,8 +205,22 @@ class SceneMap:
 
         ``wrist`` itself if the object is not within the obstacles' box; else the wrist
         moved along :meth:`opening`, in 1 cm steps, until the object is
-        :data:`EXIT_MARGIN` beyond that box (all steps tested at once).
+        :data:`EXIT_MARGIN` beyond that box (all steps tested at once). Remembered for the
+        last :data:`EXIT_CACHE` wrists (by their exact value): every plan toward a goal asks
+        for the goal's approach point, and casting the rays is most of a plan's cost.
         """
+        wrist = np.asarray(wrist, dtype=np.float64)
+        key = wrist.tobytes()
+        known = self._exits.get(key)
+        if known is None:
+            known = self._exit_point(wrist)
+            if len(self._exits) >= EXIT_CACHE:
+                self._exits.pop(next(iter(self._exits)))
+            self._exits[key] = known
+        return known.copy()
+
+    def _exit_point(self, wrist: FloatArray) -> FloatArray:
+        """:meth:`exit_point`, worked out."""
         if not self.inside(wrist):
             return wrist.copy()
         out = self.opening(wrist)

@@ -13,7 +13,7 @@ from typing import Any
 import numpy as np
 
 from agents.person import Person, make_person
-from agents.planning import PlannedPath, PlanStack
+from agents.planning import PlannedPath, PlanStack, StepClock
 from agents.scene_map import SceneMap, segment_hits_boxes, segments_hit_boxes
 from pvf_gym.benchmark.operator import stack_infos
 from pvf_gym.envs import CupboardEnv
@@ -141,16 +141,52 @@ def test_segments_hit_boxes_is_segment_hits_boxes_of_each() -> None:
     assert clear.tolist() == [scene.clear(x, y) for x, y in zip(a, b, strict=True)]
 
 
+def test_the_step_clock_is_the_accumulated_time() -> None:
+    """Its times are ``t += dt`` step by step, also past its first length (it grows)."""
+    clock = StepClock(0.02, count=8)
+    t, expected = 0.0, []
+    for _ in range(1000):
+        expected.append(t)
+        t += 0.02
+    got = clock.at(np.arange(1000))
+    assert got.tolist() == expected
+    assert clock.span(990, 10).tolist() == expected[990:]
+
+
 def test_a_plan_stack_row_is_its_plan() -> None:
+    """Each row's table at each step is its plan's own ``at`` a lag ago and now, bit for bit."""
     rng = np.random.default_rng(1)
-    plans = [PlannedPath(rng.normal(size=(4, 3)), 1.0 + k, 0.2 * k) for k in range(3)]
-    stack = PlanStack(3)
+    lag = 0.15
+    clock = StepClock(0.02, count=16)
+    firsts = [0, 7, 30]
+    plans = [PlannedPath(rng.normal(size=(4, 3)), 1.0 + k, 0.1 + 0.2 * k) for k in range(3)]
+    stack = PlanStack(3, lag)
     for k, plan in enumerate(plans):
-        stack.set(k, plan)
-    times = rng.uniform(-0.5, 4.0, (5, 3))
-    pos, vel = stack.at(times)
-    for j in range(5):
+        stack.set(k, plan, firsts[k], clock)
+    for s in range(30, 260):
+        steps = np.full(3, s)
+        rows = stack.at(steps)
+        times = clock.at(steps)
         for k, plan in enumerate(plans):
-            x, v = plan.at(float(times[j, k]))
-            assert np.array_equal(pos[j, k], x) and np.array_equal(vel[j, k], v)
-    np.testing.assert_array_equal(stack.end_time, [p.end_time for p in plans])
+            then, _ = plan.at(float(times[k]) - lag)
+            x, v = plan.at(float(times[k]))
+            assert np.array_equal(rows[k], np.concatenate([then, x, v])), (s, k)
+    np.testing.assert_array_equal(stack.ready, [p.end_time + lag for p in plans])
+    times = rng.uniform(-0.5, 4.0, 50)
+    pos, vel = plans[1].at_many(times)
+    for j, t in enumerate(times.tolist()):
+        x, v = plans[1].at(t)
+        assert np.array_equal(pos[j], x) and np.array_equal(vel[j], v)
+
+
+def test_a_remembered_exit_point_is_the_worked_out_one() -> None:
+    """The scene map's memo of exit points gives what it works out, as a fresh copy."""
+    env = CupboardEnv(assistance="none")
+    scene = SceneMap.from_scene(env.scene)
+    goal = np.asarray(env.task_goal("lower"), dtype=np.float64)
+    env.close()
+    first = scene.exit_point(goal)
+    assert scene.inside(goal) and not np.array_equal(first, goal)  # a point out of a compartment
+    first += 1.0
+    again = scene.exit_point(goal.copy())
+    assert np.array_equal(again, scene._exit_point(goal)) and np.array_equal(again + 1.0, first)
