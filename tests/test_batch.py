@@ -193,21 +193,35 @@ def test_check_operator_drives_act_batch_and_refuses_one_action_for_all(user_ops
     assert check_operator("pusher", OperatorSpec("p", f"{user_ops}:pusher").build, env)
 
 
-def test_recorder_grows_past_its_capacity() -> None:
-    """An env without a step limit records every step (the buffers double)."""
-    rec = EpisodeRecorder(2, 2)
-    infos = {"ee_position": np.zeros((2, 3)), "tracking_error": np.zeros(2),
-             "operator_force": np.zeros((2, 3)), "assistance_force": np.zeros((2, 3)),
-             "guide_probabilities": np.zeros((2, 2)), "guide_weights": np.zeros((2, 2)),
-             "lyapunov": np.zeros(2), "object_position": np.zeros((2, 3))}  # fmt: skip
-    rows = np.arange(2)
-    rec.start(rows, infos)
-    for t in range(1, 6):
-        infos["tracking_error"] = np.array([t, -t], float)
-        rec.add(rows, infos, np.array([0.5, 1.0]))
-    assert rec.capacity == 8
-    assert rec.buffers["tracking_error"][0, :6].tolist() == [0, 1, 2, 3, 4, 5]
-    assert rec.returns.tolist() == [2.5, 5.0]
+def _infos(value: float) -> dict[str, Any]:
+    """A vector info of two copies whose logged values are all ``value`` (copy 1: −value)."""
+    row = np.array([value, -value])
+    return {"ee_position": np.repeat(row[:, None], 3, 1), "tracking_error": row.copy(),
+            "operator_force": np.zeros((2, 3)), "assistance_force": np.zeros((2, 3)),
+            "guide_probabilities": np.zeros((2, 2)), "guide_weights": np.zeros((2, 2)),
+            "lyapunov": row.copy(), "object_position": np.zeros((2, 3)),
+            "n_collisions": np.zeros(2, int), "success": np.zeros(2, bool),
+            "physics_error": np.zeros(2, bool)}  # fmt: skip
+
+
+def test_recorder_rings_keep_each_episode_across_wraps_and_refills() -> None:
+    """Rows of episodes that wrap the ring and start at other steps come back whole."""
+    env = gym.make(pvf_gym.ENV_ID).unwrapped
+    rec = EpisodeRecorder(2, 4)
+    both = np.arange(2)
+    rec.start(both, _infos(0.0), ["upper", "lower"])
+    for t in (1, 2):
+        rec.add(_infos(float(t)), np.array([0.5, 1.0]), ["upper", "upper"])
+    first = rec.log(0, _infos(2.0), env, "upper")  # copy 0 ends after 2 steps; copy 1 goes on
+    assert first.tracking_errors.tolist() == [0.0, 1.0, 2.0] and first.returns == 1.0
+    rec.start(np.array([0]), _infos(10.0), ["lower", "upper"])
+    for t in (3, 4, 5):
+        rec.add(_infos(float(t)), np.array([0.25, 1.0]), ["lower", "lower"])
+    second = rec.log(0, _infos(5.0), env, "lower")
+    assert second.tracking_errors.tolist() == [10.0, 3.0, 4.0, 5.0], "wrapped the ring"
+    assert second.intents == ["lower"] * 4 and second.returns == 0.75
+    with pytest.raises(RuntimeError, match="an episode ran 5 steps, more than the 3"):
+        rec.log(1, _infos(5.0), env, "lower")  # copy 1 ran 5 steps: more than the ring holds
 
 
 def test_bad_batch_is_one_line_with_status_2(capsys: pytest.CaptureFixture[str]) -> None:

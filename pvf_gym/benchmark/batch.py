@@ -62,53 +62,54 @@ def row_info(infos: Mapping[str, Any], i: int) -> dict[str, Any]:
 class EpisodeRecorder:
     """Each copy's per-step records (row 0 after reset, row t after step t), as arrays.
 
-    ``capacity`` rows per copy: the longest episode plus its reset row (grown if an
-    episode runs longer). The running return
-    is summed in the order ``run_episode`` sums it (0.0, then each step's reward), so the
-    two agree to the bit.
+    Time-major rings over the batch's steps: step g of the batch writes every copy's row
+    into slot ``g % capacity`` with one slice assignment per key, whatever copies are
+    running; an episode is gathered from its slots when it ends (before its copy is
+    refilled, whose reset row then takes the slot). ``capacity`` is the longest episode
+    plus its reset row; a longer episode is an error, not a wrap into its own rows. The
+    running return is summed in the order ``run_episode`` sums it (0.0, then each step's
+    reward), so the two agree to the bit (a held copy's reward is 0.0 and its sum unused).
     """
 
     def __init__(self, n: int, capacity: int) -> None:
         self.n = n
         self.capacity = capacity
         self.buffers: dict[str, NDArray[Any]] = {}
-        self.length = np.zeros(n, np.int64)
+        self.intents: list[list[str] | None] = [None] * capacity
+        self.step = 0
+        self.start_step = np.zeros(n, np.int64)
         self.returns = np.zeros(n)
-        self.intents: list[list[str]] = [[] for _ in range(n)]
 
     def _buffer(self, key: str, value: NDArray[Any]) -> NDArray[Any]:
         buf = self.buffers.get(key)
         if buf is None:
-            buf = np.zeros((self.n, self.capacity, *value.shape[1:]), dtype=value.dtype)
+            buf = np.zeros((self.capacity, self.n, *value.shape[1:]), dtype=value.dtype)
             self.buffers[key] = buf
         return buf
 
-    def _grow(self) -> None:
-        """Twice the rows per copy: an env whose episodes have no step limit."""
-        for key, buf in self.buffers.items():
-            self.buffers[key] = np.concatenate([buf, np.zeros_like(buf)], axis=1)
-        self.capacity *= 2
-
-    def start(self, rows: NDArray[np.intp], infos: Mapping[str, Any]) -> None:
-        """Row 0 of the copies ``rows``, from their reset info."""
+    def start(self, rows: NDArray[np.intp], infos: Mapping[str, Any], intents: list[str]) -> None:
+        """Row 0 of the copies ``rows``: their reset info and their operators' intents."""
+        at = self.step % self.capacity
         for key in LOGGED:
-            self._buffer(key, infos[key])[rows, 0] = infos[key][rows]
-        self.length[rows] = 1
-        self.returns[rows] = 0.0
+            self._buffer(key, infos[key])[at, rows] = infos[key][rows]
+        slot = self.intents[at]
+        self.intents[at] = slot = list(intents) if slot is None else slot
         for k in rows:
-            self.intents[int(k)] = []
+            slot[int(k)] = intents[int(k)]
+        self.start_step[rows] = self.step
+        self.returns[rows] = 0.0
 
     def add(
-        self, rows: NDArray[np.intp], infos: Mapping[str, Any], rewards: NDArray[np.float64]
+        self, infos: Mapping[str, Any], rewards: NDArray[np.float64], intents: list[str]
     ) -> None:
-        """The next row of the copies ``rows``, from the step's info and rewards."""
-        if len(rows) and int(self.length[rows].max()) >= self.capacity:
-            self._grow()
-        at = self.length[rows]
+        """The next row of every copy: the step's info and rewards, and the intents that
+        chose its actions (running copies' rows are kept; the others' are overwritten later)."""
+        self.step += 1
+        at = self.step % self.capacity
         for key in LOGGED:
-            self.buffers[key][rows, at] = infos[key][rows]
-        self.length[rows] += 1
-        self.returns[rows] += rewards[rows]
+            self.buffers[key][at] = infos[key]
+        self.intents[at] = intents
+        self.returns += rewards
 
     def log(self, k: int, last: Mapping[str, Any], env: Any, mode_task: str) -> EpisodeLog:
         """Copy k's finished episode as the :class:`EpisodeLog` ``run_episode`` would build.
@@ -116,9 +117,15 @@ class EpisodeRecorder:
         ``last`` is the info of the step that ended it; ``env`` one of the vector env's
         copies (for the names, ``dt``, places and the method); ``mode_task`` the episode's task.
         """
-        t = int(self.length[k])
-        rows = {key: self.buffers[key][k, :t].copy() for key in LOGGED}
-        intents = self.intents[k]
+        length = self.step - int(self.start_step[k]) + 1
+        if length > self.capacity:
+            raise RuntimeError(
+                f"an episode ran {length - 1} steps, more than the {self.capacity - 1} the "
+                "benchmark records (the env's max_episode_steps)"
+            )
+        slots = np.arange(self.start_step[k], self.step + 1) % self.capacity
+        rows = {key: self.buffers[key][slots, k] for key in LOGGED}
+        intents = [self.intents[int(i)][k] for i in slots]  # type: ignore[index]
         places = {task: place_of(env, task) for task in dict.fromkeys(intents)}
         targets = np.array([places[i] for i in intents])
         return EpisodeLog(
@@ -138,7 +145,7 @@ class EpisodeRecorder:
             weights=rows["guide_weights"],
             object_distances=np.linalg.norm(rows["object_position"] - targets, axis=1),
             place_tolerance=float(env.success_tolerance),
-            intents=list(intents),
+            intents=intents,
             method=method_name(env),
         )
 
@@ -232,26 +239,26 @@ def run_batch(
     source = "env"
     try:
         obs, infos = _refill(vec, queue, slot, running, recorder, operators, fresh=True)
+        tasks = [s.task for s in slot if s is not None]
         while running.any():
             source = "operator"
-            tasks = [s.task if s is not None else first.task for s in slot]
             actions = operators.act(obs, infos, running)
             intents = operators.intents(tasks)
-            for k in np.flatnonzero(running):
-                recorder.intents[int(k)].append(intents[int(k)])
             source = "env"
             obs, rewards, terminated, truncated, infos = vec.step(actions)
-            rows = np.flatnonzero(running)
-            recorder.add(rows, infos, rewards)
+            recorder.add(infos, rewards, intents)
             ended = running & (terminated | truncated)
+            if not ended.any():
+                continue
             for k in np.flatnonzero(ended):
                 spec = slot[int(k)]
                 assert spec is not None
                 finished(spec, recorder.log(int(k), infos, base.envs[int(k)], spec.task))
                 slot[int(k)] = None
                 running[k] = False
-            if ended.any() and queue:
+            if queue:
                 obs, infos = _refill(vec, queue, slot, running, recorder, operators, obs, infos)
+                tasks = [s.task if s is not None else t for s, t in zip(slot, tasks, strict=True)]
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # noqa: BLE001 - a user's operator may raise anything
@@ -301,9 +308,6 @@ def _refill(
             if not key.startswith("_"):  # the step's masks are all True and read-only
                 infos[key][rows] = new_infos[key][rows]
     running |= mask
-    recorder.start(rows, infos)
     operators.reset(seeds, mask)
-    intents = operators.intents([s.task for s in specs])
-    for k in rows:
-        recorder.intents[int(k)] = [intents[int(k)]]
+    recorder.start(rows, infos, operators.intents([s.task for s in specs]))
     return new_obs, infos
