@@ -1,6 +1,6 @@
 """Episodes/s of the batched benchmark per core, against the raw ``mj_step`` limit, in one run.
 
-    .venv/bin/python scripts/bench_benchmark.py [--users 8 --episodes 4] [--batches 1,4,8,16,32]
+    .venv/bin/python scripts/bench_benchmark.py [--users 4 --episodes 16] [--batches 1,4,8,16,32]
     .venv/bin/python scripts/bench_benchmark.py --study      # + the 10,080-episode study
 
 **Per core.** Each operator set runs the same design (users × the env's tasks × 3 modes ×
@@ -77,8 +77,8 @@ def run_set(specs: list[OperatorSpec], tasks: tuple[str, ...], episodes: int, ba
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    parser.add_argument("--users", type=int, default=8)
-    parser.add_argument("--episodes", type=int, default=4)
+    parser.add_argument("--users", type=int, default=4)
+    parser.add_argument("--episodes", type=int, default=16)
     parser.add_argument("--batches", default="1,4,8,16,32")
     parser.add_argument("--study", action="store_true")
     args = parser.parse_args()
