@@ -4,7 +4,7 @@
     .venv/bin/python scripts/bench_benchmark.py --study      # + the 10,080-episode study
 
 **Per core.** Each operator set runs the same design (users × the env's tasks × 3 modes ×
-episodes) in this process, one thread, through :class:`~pvf_gym.benchmark.backends.EpisodeWorker`
+episodes) in this process, one thread, through :class:`~pvf_gym.benchmark.worker.EpisodeWorker`
 exactly as a benchmark worker runs its chunks: the calibrated population (people), the
 shipped ``ppo`` operator, and a user's operator without ``act_batch`` (the tutorial's
 ``SpringHand``, one call per copy). The population runs at every ``--batches`` size, the
@@ -28,6 +28,7 @@ import resource
 import statistics
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 from typing import Any
@@ -37,9 +38,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from tqdm import tqdm
 
-from pvf_gym.benchmark.backends import EpisodeFailure, EpisodeWorker, batch_order
 from pvf_gym.benchmark.design import OperatorSpec, make_design
 from pvf_gym.benchmark.runner import DEFAULT_BATCH, Job, check_env, run_jobs
+from pvf_gym.benchmark.worker import EpisodeFailure, EpisodeWorker, batch_order
 from pvf_gym.cli.benchmark import population_specs
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -105,17 +106,60 @@ def main() -> None:
         rate, steps, n = run_set(specs, tasks, episodes, batch, seed=0)
         results.append((name, batch, rate, steps, n))
     raw = statistics.median(raw_rates)
-    print(f"raw mj_step/s of the scene: median {raw:,.0f} of {len(raw_rates)} "
-          f"(min {min(raw_rates):,.0f}, max {max(raw_rates):,.0f}); frame_skip {frame_skip}")
+    print(
+        f"raw mj_step/s of the scene: median {raw:,.0f} of {len(raw_rates)} "
+        f"(min {min(raw_rates):,.0f}, max {max(raw_rates):,.0f}); frame_skip {frame_skip}"
+    )
     print(f"{'operators':<22} {'batch':>5} {'episodes':>8} {'mean steps':>10} "
           f"{'episodes/s':>10} {'limit':>7} {'ratio':>6}")  # fmt: skip
     for name, batch, rate, steps, n in results:
         limit = raw / (steps * frame_skip)
         print(f"{name:<22} {batch:>5} {n:>8} {steps:>10.1f} {rate:>10.1f} {limit:>7.1f} "
               f"{rate / limit:>6.2f}")  # fmt: skip
-    print(f"peak RSS of this process: {resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB")
+    print(
+        f"peak RSS of this process (every set above, torch included): "
+        f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
+    )
     if args.study:
         study()
+
+
+class PeakRss:
+    """The peak RSS (``VmHWM``) of this process's children, read from ``/proc`` while they run.
+
+    Not ``getrusage(RUSAGE_CHILDREN)``: a spawned worker is forked before it executes a
+    fresh interpreter, and that maximum counts the parent's memory the fork briefly maps.
+    """
+
+    def __init__(self, period: float = 0.5) -> None:
+        self.peak_kb: dict[int, int] = {}
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._watch, args=(period,), daemon=True)
+
+    def __enter__(self) -> PeakRss:
+        self._thread.start()
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self._stop.set()
+        self._thread.join()
+
+    def _watch(self, period: float) -> None:
+        me = str(os.getpid())
+        while not self._stop.wait(period):
+            for status in Path("/proc").glob("[0-9]*/status"):
+                try:
+                    fields = dict(line.split(":", 1) for line in status.read_text().splitlines())
+                except (OSError, ValueError):
+                    continue
+                if fields.get("PPid", "").strip() == me and "VmHWM" in fields:
+                    pid = int(status.parent.name)
+                    kb = int(fields["VmHWM"].split()[0])
+                    self.peak_kb[pid] = max(kb, self.peak_kb.get(pid, 0))
+
+    def largest_mb(self) -> float:
+        """The largest child's peak, MB (the pool's workers and its resource tracker)."""
+        return max(self.peak_kb.values(), default=0) / 1024
 
 
 def study() -> None:
@@ -123,7 +167,7 @@ def study() -> None:
     specs = population_specs(42, 0)
     tasks = check_env({}, "none")
     design = make_design(specs, tasks, MODES, 40, 0)
-    with tempfile.TemporaryDirectory() as tmp:
+    with tempfile.TemporaryDirectory() as tmp, PeakRss() as peaks:
         bar = tqdm(total=len(design), unit="episode", desc="study")
         start = time.perf_counter()
         done, stats = run_jobs([Job(Path(tmp) / "study", design)], specs, 2, bar.update,
@@ -131,7 +175,7 @@ def study() -> None:
         wall = time.perf_counter() - start
         bar.close()
     assert done
-    rss = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    rss = peaks.largest_mb()
     ups = ", ".join(f"{s:.1f}" for s in stats.startup_s)
     print(f"study: {len(design)} episodes on 2 workers, batch {DEFAULT_BATCH}: {wall:.1f} s wall "
           f"({len(design) / wall:.1f} episodes/s; worker start-up {ups} s); "

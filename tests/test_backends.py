@@ -8,10 +8,11 @@ from pathlib import Path
 
 import pytest
 
-from pvf_gym.benchmark.backends import CHUNK_BATCHES, THREAD_VARS, BackendError, batch_order
+from pvf_gym.benchmark.backends import BackendError
 from pvf_gym.benchmark.batch import env_group
 from pvf_gym.benchmark.design import OperatorSpec, make_design
 from pvf_gym.benchmark.runner import run_jobs
+from pvf_gym.benchmark.worker import CHUNK_BATCHES, THREAD_VARS, batch_order
 from pvf_gym.cli import main
 
 TINY = ["benchmark", "--operators", "population", "--users", "1", "--episodes", "1",
@@ -79,7 +80,7 @@ def test_a_worker_pins_torch_even_when_an_operator_imports_it_later() -> None:
     """pin_threads does not import torch (2 s per worker) but still leaves it one thread."""
     import subprocess
 
-    code = ("import sys; from pvf_gym.benchmark.backends import pin_threads; pin_threads(); "
+    code = ("import sys; from pvf_gym.benchmark.worker import pin_threads; pin_threads(); "
             "assert 'torch' not in sys.modules; import torch; print(torch.get_num_threads())")  # fmt: skip
     env = {k: v for k, v in os.environ.items() if k not in THREAD_VARS}
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, env=env,

@@ -17,13 +17,13 @@ import numpy as np
 import pytest
 
 import pvf_gym
-from pvf_gym.benchmark.backends import EpisodeFailure, EpisodeWorker
 from pvf_gym.benchmark.batch import EpisodeRecorder
 from pvf_gym.benchmark.design import OperatorSpec, make_design, make_kwargs
 from pvf_gym.benchmark.episode import run_episode
 from pvf_gym.benchmark.measures import episode_measures
 from pvf_gym.benchmark.operator import OperatorError, bind_operator, check_operator
 from pvf_gym.benchmark.runner import EpisodeError, run_design
+from pvf_gym.benchmark.worker import EpisodeFailure, EpisodeWorker
 from pvf_gym.cli import main
 from pvf_gym.conventions import OBS_GOAL, OBS_WRIST
 

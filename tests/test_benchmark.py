@@ -37,7 +37,7 @@ def test_tiny_run_writes_every_artifact_with_the_exact_columns(
     assert main([*TINY, "--out", str(out)]) == 0
     printed = capsys.readouterr().out
     assert "1 operator × 2 tasks × 2 modes × 1 episode" in printed  # singular where it is one
-    assert "with 1 worker (local)" in printed
+    assert "with 1 worker (local, batch 16 (default))" in printed
     with open(out / "episodes.csv", newline="") as fh:
         header = next(csv.reader(fh))
     assert tuple(header) == COLUMNS

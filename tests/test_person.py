@@ -31,10 +31,10 @@ from agents.person import (
     yield_step,
 )
 from agents.scene_map import SceneMap
-from pvf_gym.benchmark.backends import EpisodeWorker
 from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec
 from pvf_gym.benchmark.operator import bind_operator, check_operator
 from pvf_gym.benchmark.users import read_users, reliance_groups, write_users
+from pvf_gym.benchmark.worker import EpisodeWorker
 from pvf_gym.conventions import OBS_FORCE, OBS_SIZE, OBS_VELOCITY, OBS_WRIST
 
 QUIET = {"signal_noise": 0.0, "change_of_mind": 0.0}

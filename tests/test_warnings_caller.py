@@ -69,7 +69,7 @@ def test_a_benchmark_shows_it_once(three: Path, tmp_path: Path) -> None:
 
 def test_a_remote_worker_leaves_the_warning_to_the_driver(three: Path) -> None:
     """A pool or Ray worker (remote=True) builds its envs without showing it again."""
-    from pvf_gym.benchmark.backends import EpisodeWorker
+    from pvf_gym.benchmark.worker import EpisodeWorker
 
     with warnings.catch_warnings(record=True) as caught:  # restores the filters after
         warnings.simplefilter("always")

@@ -178,6 +178,8 @@ class OperatorSet:
         self.n = n
         self.ops = [first] if self.batched else [first, *(build(k) for k in range(1, n))]
         self.steps = np.zeros(n, np.int64)
+        self.acting: int | None = None
+        """The copy whose operator is computing its action (None: ``act_batch``, all)."""
 
     def reset(self, seeds: list[int | None], mask: NDArray[np.bool_]) -> None:
         """New episodes in the rows of ``mask``, seeded with ``seeds``."""
@@ -203,7 +205,9 @@ class OperatorSet:
             return actions
         actions = np.zeros((self.n, 3))
         for k in np.flatnonzero(running):
+            self.acting = int(k)
             actions[k] = self.ops[int(k)](obs[k], row_info(infos, int(k)))
+        self.acting = None
         return actions
 
     def intents(self, tasks: Sequence[str]) -> list[str]:
@@ -262,8 +266,10 @@ def run_batch(
     except KeyboardInterrupt:
         raise
     except BaseException as exc:  # noqa: BLE001 - a user's operator may raise anything
-        rows = np.flatnonzero(running)
-        k = int(rows[0]) if len(rows) else 0
+        k = operators.acting  # a per-copy operator raised: its copy; else the first running
+        if k is None:
+            rows = np.flatnonzero(running)
+            k = int(rows[0]) if len(rows) else 0
         spec = slot[k] or first
         return BatchFailure(spec, int(operators.steps[k]), source, exc)
     return None

@@ -82,9 +82,7 @@ class BatchOperator(Protocol):
     BLAS call), batched torch inference is not unless its shape is fixed.
     """
 
-    def act_batch(
-        self, obs: NDArray[np.float32], infos: dict[str, Any]
-    ) -> NDArray[np.float32]:
+    def act_batch(self, obs: NDArray[np.float32], infos: dict[str, Any]) -> NDArray[np.float32]:
         """The (n, 3) actions for the (n, obs_dim) observations of n copies."""
         ...
 
@@ -195,7 +193,9 @@ def _check_action(name: str, action: Any, shape: tuple[int, ...], what: str) -> 
     try:
         array = np.asarray(action, dtype=np.float64)
     except (TypeError, ValueError) as exc:
-        raise OperatorError(f"operator {name!r}: {what} {action!r} is not an array of numbers") from exc
+        raise OperatorError(
+            f"operator {name!r}: {what} {action!r} is not an array of numbers"
+        ) from exc
     if array.shape != shape or not np.all(np.isfinite(array)):
         raise OperatorError(
             f"operator {name!r}: {what} must be a finite array of shape {shape}, "

@@ -21,14 +21,10 @@ import gymnasium as gym
 from pvf_gym import ENV_ID
 from pvf_gym.benchmark.backends import (
     BACKENDS,
-    THREAD_VARS,
     BackendError,
-    EpisodeError,
-    EpisodeFailure,
     RayConnection,
     RunStats,
     connect_ray,
-    pin_threads,
     run_local,
     run_ray,
 )
@@ -43,6 +39,7 @@ from pvf_gym.benchmark.design import (
 )
 from pvf_gym.benchmark.operator import check_operator
 from pvf_gym.benchmark.results import EpisodeFile, EpisodeKey
+from pvf_gym.benchmark.worker import THREAD_VARS, EpisodeError, EpisodeFailure, pin_threads
 from pvf_gym.files import write_json_atomic
 
 __all__ = ["DEFAULT_BATCH", "THREAD_VARS", "EpisodeError", "Job", "check_env", "pin_threads",

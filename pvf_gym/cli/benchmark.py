@@ -14,7 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
-from pvf_gym.benchmark.backends import BackendError, EpisodeError, import_ray
+from pvf_gym.benchmark.backends import BackendError, import_ray
 from pvf_gym.benchmark.design import (
     DEFAULT_METHOD,
     EpisodeSpec,
@@ -31,6 +31,7 @@ from pvf_gym.benchmark.design import (
     scene_folders,
 )
 from pvf_gym.benchmark.runner import DEFAULT_BATCH
+from pvf_gym.benchmark.worker import EpisodeError
 from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
 
