@@ -1,6 +1,7 @@
 """Episodes/s of the batched benchmark per core, against the raw ``mj_step`` limit, in one run.
 
     .venv/bin/python scripts/bench_benchmark.py [--users 4 --episodes 16] [--batches 1,4,8,16,32]
+                                                [--repeats 3]
     .venv/bin/python scripts/bench_benchmark.py --study      # + the 10,080-episode study
 
 **Per core.** Each operator set runs the same design (users × the env's tasks × 3 modes ×
@@ -9,6 +10,9 @@ exactly as a benchmark worker runs its chunks: the calibrated population (people
 shipped ``ppo`` operator, and a user's operator without ``act_batch`` (the tutorial's
 ``SpringHand``, one call per copy). The population runs at every ``--batches`` size, the
 others at the default batch. Envs are built and code compiled on a warm-up design first.
+Every set runs ``--repeats`` times, the sets taking turns, and its median rate is shown
+with the range: this machine's speed drifts by a quarter over minutes, and taking turns
+spreads the drift over all the sets alike.
 
 **The limit** is raw ``mj_step`` of the same scene (``scripts/bench_env.py``'s replay of
 the env's own states) divided by the physics steps of a mean episode of that design: the
@@ -17,7 +21,8 @@ measured before every operator run and the median taken, so the ratio is of one 
 
 **The study** (``--study``): the population study of the scale page, 42 users × 2 tasks ×
 3 modes × 40 episodes, on 2 local workers at the default batch, as ``pvf benchmark`` runs
-it: wall time, episodes/s and the peak RSS of the workers.
+it, ``--repeats`` times: the median wall time and episodes/s, and the largest peak RSS of
+a worker.
 """
 
 from __future__ import annotations
@@ -81,6 +86,7 @@ def main() -> None:
     parser.add_argument("--users", type=int, default=4)
     parser.add_argument("--episodes", type=int, default=16)
     parser.add_argument("--batches", default="1,4,8,16,32")
+    parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--study", action="store_true")
     args = parser.parse_args()
     tasks = check_env({}, "none")
@@ -98,30 +104,38 @@ def main() -> None:
     print(f"{os.cpu_count()} cores; load {os.getloadavg()[0]:.2f}; default batch {DEFAULT_BATCH}; "
           f"{args.users} users x {len(tasks)} tasks x 3 modes x {args.episodes} episodes "
           f"(ppo, user: 1 'user' x the same)")  # fmt: skip
+    if args.repeats < 1:
+        parser.error(f"--repeats {args.repeats} must be >= 1")
     raw_rates: list[float] = []
-    results = []
-    for name, specs, batch in tqdm(sets, desc="operator sets", leave=False):
+    rates: dict[str, list[float]] = {name: [] for name, _, _ in sets}
+    shape: dict[str, tuple[int, float, int]] = {}
+    runs = [(r, s) for r in range(args.repeats) for s in sets]
+    for _, (name, specs, batch) in tqdm(runs, desc="operator sets x repeats", leave=False):
         raw_rates.append(env_and_raw_rates(RAW_ENV_STEPS, seed=len(raw_rates))[1])
         episodes = args.episodes * (args.users if len(specs) == 1 else 1)
         rate, steps, n = run_set(specs, tasks, episodes, batch, seed=0)
-        results.append((name, batch, rate, steps, n))
+        rates[name].append(rate)
+        shape[name] = (batch, steps, n)
     raw = statistics.median(raw_rates)
     print(
         f"raw mj_step/s of the scene: median {raw:,.0f} of {len(raw_rates)} "
         f"(min {min(raw_rates):,.0f}, max {max(raw_rates):,.0f}); frame_skip {frame_skip}"
     )
+    print(f"episodes/s: median of {args.repeats} runs (min-max); limit and ratio from the medians")
     print(f"{'operators':<22} {'batch':>5} {'episodes':>8} {'mean steps':>10} "
-          f"{'episodes/s':>10} {'limit':>7} {'ratio':>6}")  # fmt: skip
-    for name, batch, rate, steps, n in results:
-        limit = raw / (steps * frame_skip)
-        print(f"{name:<22} {batch:>5} {n:>8} {steps:>10.1f} {rate:>10.1f} {limit:>7.1f} "
-              f"{rate / limit:>6.2f}")  # fmt: skip
+          f"{'episodes/s':>10} {'(min-max)':>13} {'limit':>7} {'ratio':>6}")  # fmt: skip
+    for name, got in rates.items():
+        batch, steps, n = shape[name]
+        rate, limit = statistics.median(got), raw / (steps * frame_skip)
+        spread = f"({min(got):.1f}-{max(got):.1f})"
+        print(f"{name:<22} {batch:>5} {n:>8} {steps:>10.1f} {rate:>10.1f} {spread:>13} "
+              f"{limit:>7.1f} {rate / limit:>6.2f}")  # fmt: skip
     print(
         f"peak RSS of this process (every set above, torch included): "
         f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
     )
     if args.study:
-        study()
+        study(args.repeats)
 
 
 class PeakRss:
@@ -162,24 +176,31 @@ class PeakRss:
         return max(self.peak_kb.values(), default=0) / 1024
 
 
-def study() -> None:
-    """The 10,080-episode population study on 2 local workers at the default batch."""
+def study(repeats: int) -> None:
+    """The 10,080-episode population study on 2 local workers at the default batch, ``repeats`` times."""
     specs = population_specs(42, 0)
     tasks = check_env({}, "none")
     design = make_design(specs, tasks, MODES, 40, 0)
-    with tempfile.TemporaryDirectory() as tmp, PeakRss() as peaks:
-        bar = tqdm(total=len(design), unit="episode", desc="study")
-        start = time.perf_counter()
-        done, stats = run_jobs([Job(Path(tmp) / "study", design)], specs, 2, bar.update,
-                               batch=DEFAULT_BATCH)  # fmt: skip
-        wall = time.perf_counter() - start
-        bar.close()
-    assert done
-    rss = peaks.largest_mb()
-    ups = ", ".join(f"{s:.1f}" for s in stats.startup_s)
-    print(f"study: {len(design)} episodes on 2 workers, batch {DEFAULT_BATCH}: {wall:.1f} s wall "
-          f"({len(design) / wall:.1f} episodes/s; worker start-up {ups} s); "
-          f"peak worker RSS {rss:.0f} MB; load {os.getloadavg()[0]:.2f} at the end")  # fmt: skip
+    walls: list[float] = []
+    peaks_mb: list[float] = []
+    starts: list[float] = []
+    for r in range(repeats):
+        with tempfile.TemporaryDirectory() as tmp, PeakRss() as peaks:
+            bar = tqdm(total=len(design), unit="episode", desc=f"study {r + 1}/{repeats}")
+            start = time.perf_counter()
+            done, stats = run_jobs([Job(Path(tmp) / "study", design)], specs, 2, bar.update,
+                                   batch=DEFAULT_BATCH)  # fmt: skip
+            walls.append(time.perf_counter() - start)
+            bar.close()
+        assert done
+        peaks_mb.append(peaks.largest_mb())
+        starts += stats.startup_s
+    wall = statistics.median(walls)
+    print(f"study: {len(design)} episodes on 2 workers, batch {DEFAULT_BATCH}: median "
+          f"{wall:.1f} s wall of {repeats} (min {min(walls):.1f}, max {max(walls):.1f}; "
+          f"{len(design) / wall:.1f} episodes/s); worker start-up median "
+          f"{statistics.median(starts):.1f} s; peak worker RSS {max(peaks_mb):.0f} MB; "
+          f"load {os.getloadavg()[0]:.2f} at the end")  # fmt: skip
 
 
 if __name__ == "__main__":
