@@ -218,6 +218,37 @@ def test_own_operator_tutorial_runs_and_the_guides_carry_it(tmp_path: Path) -> N
     assert {e["user"] for e in episodes} == {"spring"}
 
 
+def test_own_batch_operator_acts_as_the_spring_and_its_bytes_do_not_depend_on_the_batch(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """The page's SpringHands: each row is SpringHand's action; --batch 1 and 4 same bytes."""
+    monkeypatch.syspath_prepend(str(TUTORIALS))
+    import my_operator
+
+    rng = np.random.default_rng(3)
+    obs = rng.normal(0.0, 0.5, (5, 15)).astype(np.float32)
+    seeds = [11, 12, 13, 14, 15]
+    hands = my_operator.make_batch(noise=2.0)
+    hands.reset_batch(seeds, np.ones(5, dtype=bool))
+    ones = [my_operator.make(noise=2.0) for _ in seeds]
+    for one, seed in zip(ones, seeds, strict=True):
+        one.reset(seed)
+    for _ in range(3):
+        got = hands.act_batch(obs, {})
+        want = np.stack([one(o, {}) for one, o in zip(ones, obs, strict=True)])
+        np.testing.assert_allclose(got, want, rtol=0, atol=1e-6)
+    assert float(np.abs(want).max()) > 0.1  # the spring pushes, and the limit bites
+    pvf = str(Path(sys.executable).with_name("pvf"))
+    rows = []
+    for batch in ("1", "4"):
+        out = tmp_path / f"b{batch}"
+        _run([pvf, "benchmark", "--operators", "springs=my_operator:make_batch", "--episodes",
+              "2", "--workers", "1", "--batch", batch, "--no-progress", "--out", str(out)],
+             TUTORIALS)  # fmt: skip
+        rows.append((out / "episodes.csv").read_bytes())
+    assert rows[0] == rows[1] and rows[0].count(b"\n") == 13
+
+
 def test_own_task_tutorial_learns_the_task_and_benchmarks_it(tmp_path: Path) -> None:
     out = _run([sys.executable, "own_task.py", "--out", str(tmp_path)], TUTORIALS)
     assert "tasks: ('upper', 'lower', 'lift')" in out

@@ -15,6 +15,9 @@ folder on ``sys.path``)::
 
     pvf benchmark --operators 'spring=my_operator:make?stiffness=300' \
         --episodes 2 --out runs/spring
+
+``make_batch`` builds the same person as a batch operator (:class:`SpringHands`), which
+acts for all the copies a benchmark worker steps at once.
 """
 
 from __future__ import annotations
@@ -77,6 +80,67 @@ def make(
 ) -> SpringHand:
     """What ``pvf benchmark --operators 'NAME=my_operator:make?KEY=VALUE'`` calls."""
     return SpringHand(stiffness, damping, limit, noise)
+
+
+class SpringHands:
+    """:class:`SpringHand` for many copies at once: ``act_batch`` over the rows.
+
+    ``pvf benchmark --batch`` steps several episodes of an operator together; this one
+    then acts for all of them in one call (one object per copy is what an operator
+    without ``act_batch`` gets). What ``SpringHand`` keeps per episode, its noise
+    generator, this keeps per row, and ``reset_batch`` starts new episodes in the rows of
+    ``mask``. The norm is written out per row, so a row's force never depends on the
+    other rows and ``episodes.csv`` is the same at any ``--batch``.
+    """
+
+    def __init__(
+        self,
+        stiffness: float = 250.0,
+        damping: float = 20.0,
+        limit: float = 20.0,
+        noise: float = 1.0,
+    ):
+        self.stiffness, self.damping, self.limit, self.noise = (
+            stiffness,
+            damping,
+            limit,
+            noise,
+        )
+        self.rngs = [np.random.default_rng()]
+
+    def reset_batch(self, seeds: list[int | None], mask: NDArray[np.bool_]) -> None:
+        if mask.all():  # a new batch, maybe of another size
+            self.rngs = [np.random.default_rng() for _ in seeds]
+        for k in np.flatnonzero(mask):
+            self.rngs[k] = np.random.default_rng(seeds[k])
+
+    def reset(self, seed: int | None = None) -> None:
+        self.reset_batch([seed], np.ones(1, dtype=bool))
+
+    def act_batch(
+        self, obs: NDArray[np.float32], infos: dict[str, Any]
+    ) -> NDArray[np.float32]:
+        to_goal, velocity = obs[:, 9:12], obs[:, 3:6]
+        force = self.stiffness * to_goal - self.damping * velocity
+        force = force + np.stack([rng.normal(0.0, self.noise, 3) for rng in self.rngs])
+        norm = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2 + force[:, 2] ** 2)
+        scale = np.minimum(1.0, self.limit / np.maximum(norm, 1e-12))
+        return (force * scale[:, None] / MAX_FORCE).astype(np.float32)
+
+    def __call__(
+        self, obs: NDArray[np.float32], info: dict[str, Any]
+    ) -> NDArray[np.float32]:
+        return self.act_batch(obs[None], {})[0]
+
+
+def make_batch(
+    stiffness: float = 250.0,
+    damping: float = 20.0,
+    limit: float = 20.0,
+    noise: float = 1.0,
+) -> SpringHands:
+    """``pvf benchmark --operators 'NAME=my_operator:make_batch?KEY=VALUE'``."""
+    return SpringHands(stiffness, damping, limit, noise)
 
 
 def main() -> None:
