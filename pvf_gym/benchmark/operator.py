@@ -50,7 +50,9 @@ class Operator(Protocol):
 def bind_operator(operator: Any, env: Any) -> None:
     """Call ``operator.bind(env)`` if the operator has one (see the module docstring).
 
-    ``env`` is the env the operator will drive (wrapped or not; read ``env.unwrapped``).
+    ``env`` has the settings and scene of the env the operator will drive (wrapped or not;
+    read ``env.unwrapped``). It need not be the very copy: a benchmark worker binds each
+    operator once, to one copy of a vector env, so ``bind`` must not keep the env's state.
     """
     bind = getattr(operator, "bind", None)
     if callable(bind):
