@@ -82,7 +82,7 @@ def make(
     return SpringHand(stiffness, damping, limit, noise)
 
 
-class SpringHands:
+class SpringHands(SpringHand):
     """:class:`SpringHand` for many copies at once: ``act_batch`` over the rows.
 
     ``pvf benchmark --batch`` steps several episodes of an operator together; this one
@@ -92,21 +92,6 @@ class SpringHands:
     ``mask``. The norm is written out per row, so a row's force never depends on the
     other rows and ``episodes.csv`` is the same at any ``--batch``.
     """
-
-    def __init__(
-        self,
-        stiffness: float = 250.0,
-        damping: float = 20.0,
-        limit: float = 20.0,
-        noise: float = 1.0,
-    ):
-        self.stiffness, self.damping, self.limit, self.noise = (
-            stiffness,
-            damping,
-            limit,
-            noise,
-        )
-        self.rngs = [np.random.default_rng()]
 
     def reset_batch(self, seeds: list[int | None], mask: NDArray[np.bool_]) -> None:
         if mask.all():  # a new batch, maybe of another size
@@ -133,14 +118,9 @@ class SpringHands:
         return self.act_batch(obs[None], {})[0]
 
 
-def make_batch(
-    stiffness: float = 250.0,
-    damping: float = 20.0,
-    limit: float = 20.0,
-    noise: float = 1.0,
-) -> SpringHands:
-    """``pvf benchmark --operators 'NAME=my_operator:make_batch?KEY=VALUE'``."""
-    return SpringHands(stiffness, damping, limit, noise)
+def make_batch(**kwargs: float) -> SpringHands:
+    """``pvf benchmark --operators 'NAME=my_operator:make_batch?KEY=VALUE'`` (``make``'s keys)."""
+    return SpringHands(**kwargs)
 
 
 def main() -> None:

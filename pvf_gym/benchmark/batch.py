@@ -33,13 +33,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pvf_gym.benchmark.design import EpisodeSpec, make_kwargs
-from pvf_gym.benchmark.episode import EpisodeLog, method_name, operator_intent, place_of
+from pvf_gym.benchmark.episode import LOGGED, EpisodeLog, episode_log, operator_intent
 from pvf_gym.benchmark.operator import batch_intents, has_batch, reset_rows
 from pvf_gym.envs.vector import info_value
-
-LOGGED = ("ee_position", "tracking_error", "operator_force", "assistance_force",
-          "guide_probabilities", "guide_weights", "lyapunov", "object_position")  # fmt: skip
-"""The info keys the measures read at every step (:class:`EpisodeLog`'s arrays)."""
 
 
 def env_group(env_kwargs: Mapping[str, Any], mode: str, method: str) -> str:
@@ -124,30 +120,10 @@ class EpisodeRecorder:
                 "benchmark records (the env's max_episode_steps)"
             )
         slots = np.arange(self.start_step[k], self.step + 1) % self.capacity
-        rows = {key: self.buffers[key][slots, k] for key in LOGGED}
+        columns = {key: self.buffers[key][slots, k] for key in LOGGED}
         intents = [self.intents[int(i)][k] for i in slots]  # type: ignore[index]
-        places = {task: place_of(env, task) for task in dict.fromkeys(intents)}
-        targets = np.array([places[i] for i in intents])
-        return EpisodeLog(
-            task=mode_task,
-            dt=float(env.dt),
-            positions=rows["ee_position"],
-            tracking_errors=rows["tracking_error"],
-            operator_forces=rows["operator_force"],
-            assistance_forces=rows["assistance_force"],
-            probabilities=rows["guide_probabilities"],
-            guide_names=list(env.guide_names),
-            lyapunov=rows["lyapunov"],
-            n_collisions=int(last["n_collisions"][k]),
-            success=bool(last["success"][k]),
-            physics_error=bool(last["physics_error"][k]),
-            returns=float(self.returns[k]),
-            weights=rows["guide_weights"],
-            object_distances=np.linalg.norm(rows["object_position"] - targets, axis=1),
-            place_tolerance=float(env.success_tolerance),
-            intents=intents,
-            method=method_name(env),
-        )
+        end = {key: last[key][k] for key in ("n_collisions", "success", "physics_error")}
+        return episode_log(env, mode_task, columns, end, float(self.returns[k]), intents)
 
 
 @dataclass

@@ -108,8 +108,6 @@ def run_episode(
     obs, info = env.reset(seed=seed, options=options)
     operator.reset(seed=seed)
     unwrapped = env.unwrapped
-    names = list(getattr(unwrapped, "guide_names", []))
-    dt = float(unwrapped.dt)
     episode_task = str(info["task"])
     rows: list[dict[str, Any]] = [info]
     intents = [operator_intent(operator, episode_task)]
@@ -121,26 +119,49 @@ def run_episode(
         obs, reward, terminated, truncated, info = env.step(action)
         total += float(reward)
         rows.append(info)
-    places = {t: place_of(unwrapped, t) for t in dict.fromkeys(intents)}
+    columns = {key: np.array([r[key] for r in rows]) for key in LOGGED}
+    return episode_log(unwrapped, episode_task, columns, rows[-1], total, intents)
+
+
+LOGGED = ("ee_position", "tracking_error", "operator_force", "assistance_force",
+          "guide_probabilities", "guide_weights", "lyapunov", "object_position")  # fmt: skip
+"""The info keys the measures read at every step (:class:`EpisodeLog`'s arrays)."""
+
+
+def episode_log(
+    env: Any,
+    task: str,
+    columns: dict[str, NDArray[Any]],
+    last: Any,
+    returns: float,
+    intents: list[str],
+) -> EpisodeLog:
+    """The :class:`EpisodeLog` of one episode, from its per-step ``columns`` (each key of
+    :data:`LOGGED`, T+1 rows), the info ``last`` of its last step, its return and intents.
+
+    The single env (:func:`run_episode`) and the benchmark's batches
+    (:class:`~pvf_gym.benchmark.batch.EpisodeRecorder`) both build their logs here, so the
+    two cannot drift apart. ``env`` is the unwrapped env (names, ``dt``, places, method).
+    """
+    places = {t: place_of(env, t) for t in dict.fromkeys(intents)}
     targets = np.array([places[i] for i in intents])
-    objects = np.array([r["object_position"] for r in rows])
     return EpisodeLog(
-        task=str(rows[0]["task"]),
-        dt=dt,
-        positions=np.array([r["ee_position"] for r in rows]),
-        tracking_errors=np.array([r["tracking_error"] for r in rows]),
-        operator_forces=np.array([r["operator_force"] for r in rows]),
-        assistance_forces=np.array([r["assistance_force"] for r in rows]),
-        probabilities=np.array([r["guide_probabilities"] for r in rows]),
-        guide_names=names,
-        lyapunov=np.array([r["lyapunov"] for r in rows]),
-        n_collisions=int(rows[-1]["n_collisions"]),
-        success=bool(rows[-1]["success"]),
-        physics_error=bool(rows[-1]["physics_error"]),
-        returns=total,
-        weights=np.array([r["guide_weights"] for r in rows]),
-        object_distances=np.linalg.norm(objects - targets, axis=1),
-        place_tolerance=float(unwrapped.success_tolerance),
+        task=task,
+        dt=float(env.dt),
+        positions=columns["ee_position"],
+        tracking_errors=columns["tracking_error"],
+        operator_forces=columns["operator_force"],
+        assistance_forces=columns["assistance_force"],
+        probabilities=columns["guide_probabilities"],
+        guide_names=list(getattr(env, "guide_names", [])),
+        lyapunov=columns["lyapunov"],
+        n_collisions=int(last["n_collisions"]),
+        success=bool(last["success"]),
+        physics_error=bool(last["physics_error"]),
+        returns=returns,
+        weights=columns["guide_weights"],
+        object_distances=np.linalg.norm(columns["object_position"] - targets, axis=1),
+        place_tolerance=float(env.success_tolerance),
         intents=intents,
-        method=method_name(unwrapped),
+        method=method_name(env),
     )
