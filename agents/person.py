@@ -58,7 +58,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, fields
+from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
 
 import numpy as np
@@ -90,14 +90,16 @@ A value given to :func:`make_person` outside its range is a ``ValueError``."""
 DRAW_RANGES: dict[str, Range] = {
     **RANGES,
     "speed": (0.15, 0.35),
-    "change_of_mind": (0.0, 0.2),
+    "change_of_mind": (0.0, 0.0),
     "route_scatter": (0.005, 0.02),
     "route_bow": (0.0, 0.06),
     "signal_noise": (0.02, 0.10),
 }
 """Built-in ranges a parameter left out is drawn from (uniformly), uncalibrated.
 
-K_h, r, the delay and the force limit are drawn from their literature ranges; the route
+K_h, r, the delay and the force limit are drawn from their literature ranges; nobody changes
+their mind (the paper's protocol: each user is told the episode's task;
+``pvf benchmark --change-of-mind P`` sets it for everyone); the route
 and speed ranges are what ``scripts/calibrate_population.py`` fits (the shipped
 ``assets/population.json`` holds the fitted ones, used by :func:`make_people`)."""
 
@@ -129,6 +131,10 @@ BOW_SIZES = np.arange(0.05, 0.6, 0.05)
 """Extra bows searched when the plain bow does not clear the scene, m."""
 BOW_DIRECTIONS = 16
 """Directions across the segment searched for each extra bow."""
+MIN_VIA_GAP = 1e-3
+"""Via points closer than this to the one before them are dropped, m: a spline through a
+repeated point has no chord to parameterise it (the approach point of a goal outside any
+compartment is the goal itself)."""
 
 
 @dataclass(frozen=True)
@@ -275,6 +281,25 @@ def saturate(force: FloatArray, limit: float) -> FloatArray:
     return force * (limit / np.maximum(norm3(force), limit))[..., None]
 
 
+def distinct_points(points: FloatArray, gap: float = MIN_VIA_GAP) -> FloatArray:
+    """``points`` without those within ``gap`` of the point kept before them, (P', 3).
+
+    The last point (where the person aims) is always kept: a point it repeats is dropped
+    instead. A route of one point is returned as it is (the planner then says so).
+    """
+    kept = [points[0]]
+    for point in points[1:]:
+        if float(np.linalg.norm(point - kept[-1])) >= gap:
+            kept.append(point)
+    last = points[-1]
+    if float(np.linalg.norm(last - kept[-1])) > 0.0:
+        if len(kept) > 1:
+            kept[-1] = last
+        else:
+            kept.append(last)
+    return np.array(kept)
+
+
 def minimum_jerk_duration(length: float, speed: float) -> float:
     """Duration of a reach of ``length`` m at mean speed ``speed`` m/s, at least 0.3 s."""
     return max(length / speed, MIN_DURATION)
@@ -343,6 +368,7 @@ class Person:
         self.tasks = tuple(base.tasks)
         self.goals = {t: np.asarray(base.task_goal(t), dtype=np.float64) for t in self.tasks}
         self.scene_map = SceneMap.from_scene(base.scene)
+        self.scene_name = str(getattr(base.scene, "xml_path", "of the env"))
         self.delay_steps = int(round(self.params.delay / self.dt))
         self._clock = StepClock(self.dt)
         self._ring = None
@@ -511,8 +537,8 @@ class Person:
             aim = goal + rng.normal(0.0, ENDPOINT_SCATTER, 3)
             route = np.vstack([points, aim])
             if m.route_clear(route[fixed - 1 : -1]):
-                return route
-        return np.vstack([base, goal])
+                return distinct_points(route)
+        return distinct_points(np.vstack([base, goal]))
 
     def _bow(self, a: FloatArray, b: FloatArray) -> FloatArray:
         """The mid point's bow away from the obstacles, ``route_bow`` long (a habit of caution).
@@ -556,7 +582,14 @@ class Person:
         """Row ``k``'s minimum-jerk plan along :meth:`via_points` at the person's speed."""
         via = self.via_points(np.asarray(start, dtype=np.float64), goal, self._plan_rngs[k])
         length = float(np.sum(np.linalg.norm(np.diff(via, axis=0), axis=1)))
-        plan = PlannedPath(via, minimum_jerk_duration(length, self.params.speed), start_time)
+        try:
+            plan = PlannedPath(via, minimum_jerk_duration(length, self.params.speed), start_time)
+        except ValueError as exc:
+            name = self.tasks[int(self._intent[k])] if self._intent[k] >= 0 else "its goal"
+            raise ValueError(
+                f"the person's route to {name!r} at {np.round(goal, 3).tolist()} could not be "
+                f"planned in the scene {self.scene_name}: {exc}"
+            ) from exc
         self._vias[k] = via
         self._plan_list[k] = plan
         self._plans.set(k, plan, int(self._steps[k]), self._clock)
@@ -796,12 +829,20 @@ def person_of_seed(seed: np.random.SeedSequence, ranges: Mapping[str, Range], na
     return Person(person_params, habit=rng.normal(0.0, person_params.route_scatter, 3), name=name)
 
 
-def population_member(index: int, n: int = 4, seed: int = 0) -> Person:
+def population_member(
+    index: int, n: int = 4, seed: int = 0, change_of_mind: float | None = None
+) -> Person:
     """Person ``index`` of ``make_people(n, seed)``: the benchmark's ``--operators population``.
 
     Workers rebuild operators from such import paths and arguments instead of receiving
-    live objects.
+    live objects. ``change_of_mind`` (``pvf benchmark --change-of-mind P``) replaces the
+    drawn probability of a change of mind (0 in the shipped population, as in the paper's
+    protocol) and nothing else about the person.
     """
     if not 0 <= index < n:
         raise ValueError(f"user index {index} out of range for a population of {n}")
-    return person_of_seed(np.random.SeedSequence([seed, index]), default_ranges(), f"user{index}")
+    person = person_of_seed(np.random.SeedSequence([seed, index]), default_ranges(), f"user{index}")
+    if change_of_mind is None:
+        return person
+    params = replace(person.params, change_of_mind=check_param("change_of_mind", change_of_mind))
+    return Person(params, habit=person.habit, name=person.name)

@@ -1,6 +1,6 @@
 """Fit a population's ranges to the paper's unassisted results, and nothing else.
 
-    .venv/bin/python scripts/calibrate_population.py [--kind people|scripted] [--predict-only] [--budget N]
+    .venv/bin/python scripts/calibrate_population.py [--kind people|scripted] [--predict-only [--population F]] [--budget N]
         [--episodes E] [--users U] [--workers W] [--out assets/population.json]
 
 ``--kind people`` (the default): the people of ``agents.person``, the benchmark's default
@@ -356,27 +356,34 @@ def prediction_table(means: dict[tuple[str, str, str], float]) -> tuple[str, lis
     return "\n".join(lines), rows
 
 
-def predict_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
-    """``--predict-only``: the predictions of the ranges already in ``--out``, nothing fitted.
+SHIPPED = ROOT / "assets" / "population.json"
+"""The file the shipped population reads (``agents.person.default_ranges``)."""
+PREDICTIONS = ROOT / "runs" / "calibration" / "population.json"
+"""Where ``--predict-only`` writes by default: under ``runs/``, never a shipped file."""
 
-    The model of how people use the guides (their reliance) does not act without guides, so
-    the fitted "none" column stays as it was; the assisted columns are recomputed with the
-    same people and seeds, and the file's ``"predictions"`` replaced.
+
+def predict_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
+    """``--predict-only``: the predictions of the ranges of ``--population``, nothing fitted.
+
+    The model of how people use the guides (their reliance) does not act without guides, so the fitted "none" column stays as it was; every
+    cell is recomputed with the same people and seeds and written, with the ranges, to
+    ``--out`` (under ``runs/`` by default: a prediction never rewrites a shipped file).
     """
     start = time.perf_counter()
+    source = args.population
     try:
-        existing = json.loads(args.out.read_text(encoding="utf-8"))
+        existing = json.loads(source.read_text(encoding="utf-8"))
         people = dict(existing["people"])
-        ranges = check_ranges(people["ranges"], str(args.out))
+        ranges = check_ranges(people["ranges"], str(source))
     except (OSError, KeyError, TypeError, ValueError) as exc:
-        raise SystemExit(f"--predict-only needs the 'people' section of {args.out}: {exc}") from exc
+        raise SystemExit(f"--predict-only needs the 'people' section of {source}: {exc}") from exc
     evaluator = PeopleEvaluator(args.users, args.episodes, args.workers)
     try:
         means = evaluator.means(ranges, MODES)
     finally:
         evaluator.close()
     table, rows = prediction_table(means)
-    print(f"Fig. 4, every cell, {time.perf_counter() - start:.0f} s (ranges of {args.out}; "
+    print(f"Fig. 4, every cell, {time.perf_counter() - start:.0f} s (ranges of {source}; "
           "single and multi are predictions):")  # fmt: skip
     print(table)
     missed = [f"{r['task']} {r['mode']} {r['measure']}" for r in rows if not r["within_30pct"]]
@@ -385,8 +392,9 @@ def predict_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
                         *map(shlex.quote, sys.argv[1:] if argv is None else argv)])  # fmt: skip
     people["predictions"] = rows
     people["predictions_command"] = command
+    args.out.parent.mkdir(parents=True, exist_ok=True)
     write_json_atomic(args.out, {**existing, "people": people})
-    print(f"wrote the predictions into the 'people' section of {args.out}")
+    print(f"wrote the ranges of {source} with these predictions to {args.out}")
     return 0
 
 
@@ -430,7 +438,8 @@ def calibrate_people(args: argparse.Namespace, argv: Sequence[str] | None) -> in
             "paper": "Raiola et al., ISIC 2015, Fig. 4, unassisted column only",
             "task_mapping": dict(TASK_OF_SHELF),
             "not_fitted": "arm_stiffness, arm_damping_ratio, reliance, delay, max_force, "
-            "change_of_mind, signal_noise: drawn from their literature ranges",
+            "signal_noise: drawn from their literature ranges; change_of_mind 0 (the paper's "
+            "protocol)",
             "fitted_centres": {k: round(v, 6) for k, v in centres.items()},
             "targets": {f"{s}/{m}": v for (s, m), v in TARGETS.items()},
             "fitted": {f"{s}/{m}": round(v, 4) for (s, m), v in fitted.items()},
@@ -459,14 +468,21 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--kind", choices=("people", "scripted"), default="people",
                     help="which population to fit (see the module docstring)")  # fmt: skip
     ap.add_argument("--predict-only", action="store_true",
-                    help="with --kind people: recompute only the predictions of --out's ranges")  # fmt: skip
+                    help="with --kind people: recompute only the predictions of --population's "
+                    "ranges, written to --out (default runs/calibration/population.json)")  # fmt: skip
+    ap.add_argument("--population", type=Path, default=SHIPPED,
+                    help="with --predict-only: the ranges file to predict (default: the shipped one)")  # fmt: skip
     ap.add_argument("--budget", type=int, default=80, help="objective evaluations")
     ap.add_argument("--episodes", type=int, default=2, help="episodes per user and shelf")
     ap.add_argument("--users", type=int, default=3,
                     help="calibration users per style (scripted) or in all (people)")  # fmt: skip
     ap.add_argument("--workers", type=int, default=2, help="worker processes")
-    ap.add_argument("--out", type=Path, default=ROOT / "assets" / "population.json")
+    ap.add_argument("--out", type=Path, default=None,
+                    help="file to write (default: the shipped assets/population.json, or with "
+                    "--predict-only runs/calibration/population.json)")  # fmt: skip
     args = ap.parse_args(argv)
+    if args.out is None:
+        args.out = PREDICTIONS if args.predict_only else SHIPPED
     if args.budget < 1 or args.episodes < 1 or args.users < 1 or args.workers < 1:
         ap.error("--budget, --episodes, --users and --workers must be >= 1")
     if args.kind == "people":

@@ -82,6 +82,15 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
     p.add_argument(
         "--users", type=int, default=4, help="population size (with --operators population)"
     )
+    p.add_argument(
+        "--change-of-mind",
+        type=float,
+        default=None,
+        metavar="P",
+        help="probability per episode that each person of 'population' first intends another "
+        "task and switches on the way (default: the population's own, 0 as in the paper's "
+        "protocol); a design factor, recorded in design.json with each person",
+    )
     p.add_argument("--episodes", type=int, default=10, help="episodes per user, task and mode")
     p.add_argument(
         "--modes", default=",".join(ASSISTANCE_MODES), help="comma-separated assistance modes"
@@ -167,17 +176,33 @@ def check_backend(backend: str, ray_address: str | None) -> None:
         import_ray(local=not ray_address)
 
 
+def check_change_of_mind(value: float | None) -> float | None:
+    """``--change-of-mind P``: None, or a probability in [0, 1] (else a ValueError)."""
+    if value is not None and not 0.0 <= value <= 1.0:
+        raise ValueError(f"--change-of-mind {value!r} must be a probability in [0, 1]")
+    return value
+
+
 POPULATION_FACTORY = "agents:population_member"
 SCRIPTED_FACTORY = "agents:scripted_member"
 
 
 def population_specs(
-    users: int, seed: int, factory: str = POPULATION_FACTORY, prefix: str = "user"
+    users: int,
+    seed: int,
+    factory: str = POPULATION_FACTORY,
+    prefix: str = "user",
+    change_of_mind: float | None = None,
 ) -> list[OperatorSpec]:
-    """The population: ``user0 .. user{users-1}`` (the scripted styles: ``scripted0 ..``)."""
+    """The population: ``user0 .. user{users-1}`` (the scripted styles: ``scripted0 ..``).
+
+    ``change_of_mind`` (``--change-of-mind``, people only) becomes every person's factory
+    kwarg, so it is in each operator's spec in ``design.json``.
+    """
     if users < 1:
         raise ValueError(f"--users must be >= 1, got {users}")
-    return [OperatorSpec(f"{prefix}{i}", factory, {"index": i, "n": users, "seed": seed})
+    extra = {} if change_of_mind is None else {"change_of_mind": float(change_of_mind)}
+    return [OperatorSpec(f"{prefix}{i}", factory, {"index": i, "n": users, "seed": seed, **extra})
             for i in range(users)]  # fmt: skip
 
 
@@ -212,8 +237,13 @@ def factory_spec(entry: str) -> OperatorSpec:
     return OperatorSpec(name or factory.split(":", 1)[1], factory, kwargs)
 
 
-def operator_specs(text: str, users: int, seed: int) -> list[OperatorSpec]:
-    """Turn ``--operators`` into specs; errors name the bad entry and what is valid."""
+def operator_specs(
+    text: str, users: int, seed: int, change_of_mind: float | None = None
+) -> list[OperatorSpec]:
+    """Turn ``--operators`` into specs; errors name the bad entry and what is valid.
+
+    ``change_of_mind`` applies to the people of ``population`` only.
+    """
     entries = [e.strip() for e in text.split(",") if e.strip()]
     if not entries:
         raise ValueError(
@@ -222,7 +252,7 @@ def operator_specs(text: str, users: int, seed: int) -> list[OperatorSpec]:
     specs: list[OperatorSpec] = []
     for entry in entries:
         if entry == "population":
-            specs += population_specs(users, seed)
+            specs += population_specs(users, seed, change_of_mind=change_of_mind)
             continue
         if entry == "scripted":
             specs += population_specs(users, seed, SCRIPTED_FACTORY, "scripted")
@@ -465,7 +495,8 @@ def _run(args: argparse.Namespace) -> int:
     try:
         modes = check_counts_and_modes(args)
         methods, env_ids = check_methods_and_scenes(args)
-        specs = operator_specs(args.operators, args.users, args.seed)
+        specs = operator_specs(args.operators, args.users, args.seed,
+                               check_change_of_mind(args.change_of_mind))  # fmt: skip
         env_kwargs = parse_env_kwargs(args.env_kwarg)
         check_backend(args.backend, args.ray_address)
     except ValueError as exc:
