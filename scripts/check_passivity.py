@@ -39,10 +39,13 @@ def perturbed_starts(n: int, seed: int = 2026) -> list[tuple[float, np.ndarray |
 
 
 def settle(
-    env: CupboardEnv, index: int, noise: float, qvel: np.ndarray | None
+    envs: dict[float, CupboardEnv], index: int, noise: float, qvel: np.ndarray | None
 ) -> tuple[float, float, float]:
-    """(time to rest s, wrist travel after rest m, largest rise of H + T J) for one start."""
-    env.reset_noise_scale = noise
+    """(time to rest s, wrist travel after rest m, largest rise of H + T J) for one start.
+
+    ``envs`` holds one env per joint-noise scale (the env's ``reset_noise_scale``).
+    """
+    env = envs[noise]
     _, info = env.reset(seed=index, options=None if qvel is None else {"qvel": qvel})
     zero = np.zeros(3, dtype=np.float32)
     H = [info["energy"] + info["tank_energy"]]
@@ -68,10 +71,14 @@ def main() -> None:
     parser.add_argument("--assistance", default="none", choices=("none", "single", "multi"))
     parser.add_argument("--energy-tank", action="store_true", help="env energy_tank=True")
     args = parser.parse_args()
-    env = CupboardEnv(assistance=args.assistance, task="upper", energy_tank=args.energy_tank)
+    starts = perturbed_starts(args.starts)
+    envs = {
+        noise: CupboardEnv(assistance=args.assistance, task="upper",
+                           energy_tank=args.energy_tank, reset_noise_scale=noise)
+        for noise in {noise for noise, _ in starts}
+    }  # fmt: skip
     results = [
-        settle(env, i, noise, qvel)
-        for i, (noise, qvel) in enumerate(tqdm(perturbed_starts(args.starts), unit="start"))
+        settle(envs, i, noise, qvel) for i, (noise, qvel) in enumerate(tqdm(starts, unit="start"))
     ]
     rest, travel, rise = (np.array(col) for col in zip(*results, strict=True))
     tank = ", energy tank" if args.energy_tank else ""

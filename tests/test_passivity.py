@@ -26,10 +26,11 @@ def _starts() -> list[tuple[float, np.ndarray | None]]:
 
 
 def test_none_mode_comes_to_rest_and_stays_from_100_perturbed_starts() -> None:
-    env = CupboardEnv(assistance="none", task="upper")
+    envs = {noise: CupboardEnv(assistance="none", task="upper", reset_noise_scale=noise)
+            for noise in (0.01, 0.05)}  # fmt: skip
     worst_rest, worst_creep = 0.0, 0.0
     for i, (noise, qvel) in enumerate(_starts()):
-        env.reset_noise_scale = noise
+        env = envs[noise]
         _, info = env.reset(seed=i, options=None if qvel is None else {"qvel": qvel})
         H = [info["energy"]]
         rest_at = None

@@ -81,6 +81,11 @@ class AssistanceChoice:
         return int(_BUILTIN[self.name][1].state_size(n_guides))
 
 
+def builtins() -> tuple[str, ...]:
+    """Names of the built-in methods, compiled into the physics loop, in registry order."""
+    return tuple(_BUILTIN)
+
+
 def available() -> tuple[str, ...]:
     """Names ``assistance_method`` accepts besides ``MODULE:FACTORY``: built-ins, then registered."""
     return (*_BUILTIN, *_USER)
@@ -167,6 +172,7 @@ __all__ = [
     "MethodInputs",
     "PythonMethod",
     "available",
+    "builtins",
     "check_outputs",
     "defaults",
     "register",

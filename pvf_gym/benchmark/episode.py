@@ -161,7 +161,7 @@ def episode_log(
         returns=returns,
         weights=columns["guide_weights"],
         object_distances=np.linalg.norm(columns["object_position"] - targets, axis=1),
-        place_tolerance=float(env.success_tolerance),
+        place_tolerance=float(env.config.limits.success_tolerance),
         intents=intents,
         method=method_name(env),
     )

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import copy
+import inspect
 import math
 import os
 from pathlib import Path
@@ -16,10 +17,11 @@ from gymnasium.error import ResetNeeded
 from gymnasium.utils import EzPickle
 from numpy.typing import NDArray
 
-from pvf_gym.control import ControllerGains, ParallelGuideController, TankConfig, check_mode
+from pvf_gym.control import ParallelGuideController, check_mode
 from pvf_gym.control.interface import GuideEval, RobotState
-from pvf_gym.conventions import DEFAULT_FRAME_SKIP, DEFAULT_MAX_FORCE, OBS_SIZE
+from pvf_gym.conventions import OBS_SIZE
 from pvf_gym.envs import markers
+from pvf_gym.envs.config import RENDER_MODES, EnvConfig, arguments_table, signature_parameters
 from pvf_gym.envs.core import R_TOTAL, BatchItem, RewardWeights, StepCore
 from pvf_gym.envs.observe import O_TRACKING
 from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_python
@@ -164,32 +166,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
 
     ## Arguments
 
-    | kwarg | default | meaning |
-    |---|---|---|
-    | `assistance` | `"multi"` | the default mode of each episode (reset option `assistance` overrides it): `"none"` (gravity compensation), `"single"` (the task's guide, p = 1), `"multi"` (all guides, weighted) |
-    | `assistance_method` | `"paper"` | how "multi" weights the guides: `"paper"` (eq. 21-22), `"hard"`, `"escape"`, `"blend"`, `"confidence"` (see `pvf_gym.assist`; `pvf_gym.assist.available()` lists them), or `"MODULE:FACTORY"`, a Python method (slower: the env then runs its Python loop) |
-    | `assistance_params` | `None` | the method's parameters as a dict, `None` for its defaults (`pvf_gym.assist.defaults(name)`); for `MODULE:FACTORY` the factory's kwargs |
-    | `task` | `None` | a task name (the guides' names, `env.unwrapped.tasks`), or `None` to draw one per reset |
-    | `guides` | `None` | `None` (the shipped default), `"spline"`, `"learned"`, a file path, or a `GuideSet` |
-    | `max_force` | 40.0 | operator force at action 1, N |
-    | `k`, `b` | 700.0, 50.0 | guide stiffness N/m and damping N·s/m (the paper's) |
-    | `b_vm_max`, `b_vm_gamma` | 5.0, 0.01 | B_vm,max (N·s·m) and γ (m²) of eq. (8) |
-    | `frozen_phases` | `False` | keep the carts at their start phases (Section V.A, fixed virtual mechanisms) |
-    | `orientation_stiffness`, `orientation_damping` | 40.0, 4.0 | wrist rotational spring N·m/rad and damper N·m·s/rad |
-    | `posture_stiffness`, `posture_damping` | 0.0, 8.0 | joint posture spring N·m/rad and self-motion damping rate 1/s |
-    | `wrist_damping` | 20.0 | isotropic damper on the wrist, N·s/m: the robot's viscosity, so a kicked arm settles, in every mode |
-    | `coriolis_compensation` | `False` | also compensate C q̇ (the whole `qfrc_bias`): not the paper's law, not passive; for comparison |
-    | `energy_tank` | `False` | route the weights' non-passive power through an energy tank (Ferraguti et al. 2013) |
-    | `tank_min`, `tank_max`, `tank_initial` | 0.05, 2.0, 1.0 | tank floor, cap and energy at reset, J |
-    | `frame_skip` | 10 | physics steps per operator step |
-    | `reset_noise_scale` | 0.01 | joint noise at reset, rad |
-    | `success_tolerance`, `success_speed` | 0.03, 0.05 | placement tolerance m, speed m/s |
-    | `progress_weight`, `success_bonus` | 10.0, 10.0 | reward weights |
-    | `collision_penalty`, `contact_penalty`, `effort_weight` | 1.0, 0.1, 0.01 | reward weights |
-    | `render_mode` | `None` | `None`, `"rgb_array"` (`mujoco.Renderer`; headless with `MUJOCO_GL=egl`) or `"human"` (`pvf_gym.envs.viewer.HumanViewer`: MuJoCo's passive viewer on `camera`, paced to real time, with an overlay of mode, time, each guide's p, tracking error and the real-time factor; `NoDisplayError` at construction where no window can open; `env.unwrapped.viewer` once open) |
-    | `width`, `height`, `camera` | 640, 480, `"overview"` | rendering |
-    | `show_guides` | `True` | draw the guide rails, the carts (sized by p_i) and the goal in rendered frames |
-    | `xml_file` | `None` | another MJCF scene meeting `pvf_gym.scene.SCENE_CONTRACT` (checked at load) |
+    {arguments}
 
     ## Copies
 
@@ -220,78 +197,50 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
       plug-ins (`assistance_method`, `assistance_params`, default `"paper"`).
     """
 
-    metadata = {"render_modes": ["human", "rgb_array"], "render_fps": 50}
+    metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
 
-    def __init__(
-        self,
-        assistance: str = "multi",
-        task: str | None = None,
-        guides: str | os.PathLike[str] | GuideSet | None = None,
-        max_force: float = DEFAULT_MAX_FORCE,
-        k: float = 700.0,
-        b: float = 50.0,
-        b_vm_max: float = 5.0,
-        b_vm_gamma: float = 0.01,
-        frozen_phases: bool = False,
-        orientation_stiffness: float = 40.0,
-        orientation_damping: float = 4.0,
-        posture_stiffness: float = 0.0,
-        posture_damping: float = 8.0,
-        wrist_damping: float = 20.0,
-        coriolis_compensation: bool = False,
-        energy_tank: bool = False,
-        tank_min: float = 0.05,
-        tank_max: float = 2.0,
-        tank_initial: float = 1.0,
-        frame_skip: int = DEFAULT_FRAME_SKIP,
-        reset_noise_scale: float = 0.01,
-        success_tolerance: float = 0.03,
-        success_speed: float = 0.05,
-        progress_weight: float = 10.0,
-        success_bonus: float = 10.0,
-        collision_penalty: float = 1.0,
-        contact_penalty: float = 0.1,
-        effort_weight: float = 0.01,
-        render_mode: str | None = None,
-        width: int = 640,
-        height: int = 480,
-        camera: str = "overview",
-        xml_file: str | os.PathLike[str] | None = None,
-        show_guides: bool = True,
-        assistance_method: str = "paper",
-        assistance_params: dict[str, Any] | None = None,
-    ) -> None:
-        # Pickling rebuilds the env from its kwargs (Gymnasium's EzPickle convention).
-        EzPickle.__init__(
-            self, assistance=assistance, task=task, guides=guides, max_force=max_force, k=k,
-            b=b, b_vm_max=b_vm_max, b_vm_gamma=b_vm_gamma, frozen_phases=frozen_phases,
-            orientation_stiffness=orientation_stiffness, orientation_damping=orientation_damping,
-            posture_stiffness=posture_stiffness, posture_damping=posture_damping,
-            wrist_damping=wrist_damping, coriolis_compensation=coriolis_compensation, energy_tank=energy_tank,
-            tank_min=tank_min, tank_max=tank_max, tank_initial=tank_initial,
-            frame_skip=frame_skip, reset_noise_scale=reset_noise_scale,
-            success_tolerance=success_tolerance, success_speed=success_speed,
-            progress_weight=progress_weight, success_bonus=success_bonus,
-            collision_penalty=collision_penalty, contact_penalty=contact_penalty,
-            effort_weight=effort_weight, render_mode=render_mode, width=width, height=height,
-            camera=camera, xml_file=xml_file, show_guides=show_guides,
-            assistance_method=assistance_method, assistance_params=assistance_params,
-        )  # fmt: skip
-        # The kwarg is only the default of reset's "assistance" option: the episode's mode
-        # itself lives once, in the controller's state (see the ``assistance`` property).
-        self._default_assistance = check_mode(assistance)
-        self.scene = CupboardScene(xml_file)
-        if render_mode is not None and render_mode not in self.metadata["render_modes"]:
-            raise ValueError(
-                f"unknown render_mode {render_mode!r}; valid: {self.metadata['render_modes']} or None"
-            )
-        if render_mode == "human":
+    def __init__(self, config: EnvConfig | None = None, **kwargs: Any) -> None:
+        # Every keyword, its default and its check belong to EnvConfig (the Arguments table).
+        cfg = EnvConfig.build(config, kwargs)
+        # Pickling rebuilds the env from its keywords (Gymnasium's EzPickle convention).
+        EzPickle.__init__(self, **cfg.kwargs())
+        self._config = cfg
+        self.render_mode = cfg.render.render_mode
+        self.scene = CupboardScene(cfg.physics.xml_file)
+        if self.render_mode == "human":
             # Fail here, as a Python error, rather than at the first render (see viewer.py).
-            camera_id(self.scene.model, camera)
+            camera_id(self.scene.model, cfg.render.camera)
             check_display()
-        for name, value in (("max_force", max_force), ("frame_skip", frame_skip)):
-            if not value > 0:
-                raise ValueError(f"{name}={value!r} must be > 0")
+        self._load_guides(cfg.physics.guides)
+        task = cfg.physics.task
+        if task is not None and task not in self._tasks:
+            raise ValueError(f"unknown task {task!r}; valid tasks: {self.tasks} or None")
+        self.dt = self.scene.dt * self.frame_skip
+        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
+        self.controller = self._build_controller(cfg)
+        self._references = {
+            t.name: ReferencePath(self._rails[t.guide]) for t in self._tasks.values()
+        }
+        self._bind_buffers()
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
+        bounds = OBS_BOUNDS.astype(np.float32)
+        self.observation_space = spaces.Box(-bounds, bounds, dtype=np.float32)
+        self._renderer: mujoco.Renderer | None = None
+        self._viewer: HumanViewer | None = None
+        self._current_task = self.tasks[0]
+        r = cfg.rewards
+        weights = RewardWeights(
+            r.progress_weight, r.success_bonus, r.collision_penalty, r.contact_penalty,
+            r.effort_weight, cfg.limits.max_force,
+        )  # fmt: skip
+        # The step itself (rewards, success, counters, physics errors, info) is the core's.
+        self.core = StepCore([self], self.tasks, len(self.guides), weights)
+        self._obs_row = self.core.buffers.obs[0]
+        # The episode counters exist only from reset on; step refuses to run before it.
+        self._needs_reset = True
+
+    def _load_guides(self, guides: str | os.PathLike[str] | GuideSet | None) -> None:
+        """The guides, their rails and the tasks they define, checked against the arm."""
         self.guides = _resolve_guides(guides)
         self._rails = _sample_rails(self.guides, np.linspace(0.0, 1.0, _RAIL_SAMPLES))
         self._drawn_rails = [markers.simplify_polyline(r) for r in self._rails]
@@ -305,51 +254,33 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             [("the start", self.scene.wrist_position)]
             + [(f"the goal of {t!r}", task.goal) for t, task in self._tasks.items()],
         )  # fmt: skip
-        if task is not None and task not in self._tasks:
-            raise ValueError(f"unknown task {task!r}; valid tasks: {self.tasks} or None")
-        self.task = task
-        self.max_force = float(max_force)
-        self.frame_skip = int(frame_skip)
-        self.reset_noise_scale = float(reset_noise_scale)
-        self.success_tolerance = float(success_tolerance)
-        self.success_speed = float(success_speed)
-        self.progress_weight = float(progress_weight)
-        self.success_bonus = float(success_bonus)
-        self.collision_penalty = float(collision_penalty)
-        self.contact_penalty = float(contact_penalty)
-        self.effort_weight = float(effort_weight)
-        self.render_mode = render_mode
-        self.width, self.height, self.camera = int(width), int(height), camera
-        self.show_guides = bool(show_guides)
-        self.dt = self.scene.dt * self.frame_skip
-        self.metadata = {**self.metadata, "render_fps": int(round(1.0 / self.dt))}
 
-        n = len(self.guides)
-        gains = ControllerGains(
-            k=k, b=b, b_vm_max=b_vm_max, b_vm_gamma=b_vm_gamma,
-            orientation_stiffness=orientation_stiffness, orientation_damping=orientation_damping,
-            posture_stiffness=posture_stiffness, posture_damping=posture_damping,
-            wrist_damping=wrist_damping,
-        )  # fmt: skip
-        self.controller = ParallelGuideController(
-            n,
+    def _build_controller(self, cfg: EnvConfig) -> ParallelGuideController:
+        """The paper's controller over this env's guides, with the config's gains and method."""
+        m = cfg.method
+        return ParallelGuideController(
+            len(self.guides),
             self.scene.torque_limits,
             self.scene.dt,
-            gains,
-            mode=self._default_assistance,
-            frozen_phases=frozen_phases,
-            coriolis_compensation=coriolis_compensation,
-            tank=TankConfig(bool(energy_tank), tank_min, tank_max, tank_initial),
-            method=assistance_method,
-            method_params=assistance_params,
+            cfg.controller.gains(),
+            # The kwarg is only the default of reset's "assistance" option: the episode's
+            # mode itself lives once, in the controller's state (see ``assistance``).
+            mode=m.assistance,
+            frozen_phases=cfg.controller.frozen_phases,
+            coriolis_compensation=cfg.controller.coriolis_compensation,
+            tank=cfg.tank.tank(),
+            method=m.assistance_method,
+            method_params=m.assistance_params,
             guide_lengths=np.array([np.linalg.norm(np.diff(r, axis=0), axis=1).sum()
                                     for r in self._rails]),  # fmt: skip
         )
-        self._references = {
-            t.name: ReferencePath(self._rails[t.guide]) for t in self._tasks.values()
-        }
 
-        nv = self.scene.model.nv
+    def _bind_buffers(self) -> None:
+        """Everything the compiled loop and the observation kernel read or write, bound once.
+
+        Views into mjData and the controller's buffers stay valid for the env's lifetime.
+        """
+        n, nv = len(self.guides), self.scene.model.nv
         self._jacp = np.zeros((3, nv))
         self._jacr = np.zeros((3, nv))
         self._M = np.zeros((nv, nv))
@@ -366,8 +297,6 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._compiled_guides = compile_guides(self.guides) if self.controller.compiled else None
         if not np.array_equal(self.scene.dof_ids, np.arange(nv)):
             raise ValueError(f"{self.scene.xml_path}: the arm's dofs must be the model's only dofs")
-        # Everything the compiled loop and the observation kernel read or write, bound once:
-        # views into mjData and the controller's buffers stay valid for the env's lifetime.
         self._contact_state = np.zeros(1, dtype=np.int64)
         data = self.scene.data
         site = self.scene.wrist_site_id
@@ -380,21 +309,25 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._loop_args = self._compiled_loop_args()
         self._observe_args = {t: self._bind_observe_args(t) for t in self.tasks}
 
-        self.action_space = spaces.Box(-1.0, 1.0, shape=(3,), dtype=np.float32)
-        bounds = OBS_BOUNDS.astype(np.float32)
-        self.observation_space = spaces.Box(-bounds, bounds, dtype=np.float32)
-        self._renderer: mujoco.Renderer | None = None
-        self._viewer: HumanViewer | None = None
-        self._current_task = self.tasks[0]
-        weights = RewardWeights(
-            self.progress_weight, self.success_bonus, self.collision_penalty,
-            self.contact_penalty, self.effort_weight, self.max_force,
-        )  # fmt: skip
-        # The step itself (rewards, success, counters, physics errors, info) is the core's.
-        self.core = StepCore([self], self.tasks, n, weights)
-        self._obs_row = self.core.buffers.obs[0]
-        # The episode counters exist only from reset on; step refuses to run before it.
-        self._needs_reset = True
+    @property
+    def config(self) -> EnvConfig:
+        """The configuration this env was built with (frozen; read-only here too)."""
+        return self._config
+
+    @property
+    def task(self) -> str | None:
+        """The ``task`` keyword: the task of every episode, or None to draw one per reset."""
+        return self._config.physics.task
+
+    @property
+    def max_force(self) -> float:
+        """Operator force at action 1, N (the ``max_force`` keyword)."""
+        return self._config.limits.max_force
+
+    @property
+    def frame_skip(self) -> int:
+        """Physics steps per operator step (the ``frame_skip`` keyword)."""
+        return self._config.physics.frame_skip
 
     def __deepcopy__(self, memo: dict[int, Any]) -> CupboardEnv:
         """A new env of the same kwargs that continues exactly as this one (see Copies).
@@ -462,7 +395,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             raise ValueError(
                 f"unknown reset options {sorted(unknown)}; valid: {', '.join(RESET_OPTIONS)}"
             )
-        mode = check_mode(opts.get("assistance", self._default_assistance))
+        mode = check_mode(opts.get("assistance", self._config.method.assistance))
         task = opts.get("task", self.task)
         if task is None:
             task = self.tasks[int(self.np_random.integers(len(self.tasks)))]
@@ -473,9 +406,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._place[:] = self._tasks[task].place
         self.controller.set_mode(mode, self._tasks[task].guide)
 
-        noise = self.np_random.uniform(
-            -self.reset_noise_scale, self.reset_noise_scale, self.scene.nq
-        )
+        scale = self._config.physics.reset_noise_scale
+        noise = self.np_random.uniform(-scale, scale, self.scene.nq)
         qpos = self.scene.home_qpos + noise
         self.scene.reset(qpos=qpos)
         hold = self.scene.wrist_rotation.copy()
@@ -632,11 +564,11 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     # ------------------------------------------------------------------ outputs
     def _bind_observe_args(self, task: str) -> tuple[Any, ...]:
         """The arguments of :func:`observe` for episodes of ``task``, bound once."""
-        c, scene = self.controller, self.scene
+        c, scene, lim = self.controller, self.scene, self._config.limits
         return (
             scene.data.site_xpos[scene.wrist_site_id], c.wrist_velocity, self._goal,
             c.assistance_force, scene.data.site_xpos[scene.object_site_id], self._place,
-            1.0 / self.max_force, OBS_BOUNDS, self.success_tolerance, self.success_speed,
+            1.0 / self.max_force, OBS_BOUNDS, lim.success_tolerance, lim.success_speed,
             *self._references[task].arrays, self._obs32, self._measures,
         )  # fmt: skip
 
@@ -669,7 +601,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
 
     # ------------------------------------------------------------------ rendering
     def _draw_markers(self, scn: mujoco.MjvScene) -> None:
-        if not self.show_guides:
+        if not self._config.render.show_guides:
             return
         carts = self._means.copy()
         p = self.controller.probabilities
@@ -678,16 +610,17 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
 
     def render(self) -> NDArray[np.uint8] | None:
         """``rgb_array``: an (height, width, 3) image; ``human``: update the viewer window."""
+        r = self._config.render
         if self.render_mode == "rgb_array":
             if self._renderer is None:
-                self._renderer = mujoco.Renderer(self.scene.model, self.height, self.width)
-            self._renderer.update_scene(self.scene.data, camera=self.camera)
+                self._renderer = mujoco.Renderer(self.scene.model, r.height, r.width)
+            self._renderer.update_scene(self.scene.data, camera=r.camera)
             self._draw_markers(self._renderer.scene)
             return self._renderer.render()
         if self.render_mode == "human":
             if self._viewer is None:
                 self._viewer = HumanViewer(
-                    self.scene.model, self.scene.data, self.camera, self.scene.hand_body_id
+                    self.scene.model, self.scene.data, r.camera, self.scene.hand_body_id
                 )
             self._viewer.show(self._draw_markers, self._overlay(), float(self.scene.data.time))
         return None
@@ -759,3 +692,16 @@ def _resolve_guides(guides: str | os.PathLike[str] | GuideSet | None) -> GuideSe
             "a .json spline file or a .npz guide library"
         )
     return load_guides(path)
+
+
+def _document_config() -> None:
+    """Write the Arguments table and the signature from :class:`EnvConfig` (their one owner)."""
+    indented = arguments_table().replace("\n", "\n    ")
+    CupboardEnv.__doc__ = (CupboardEnv.__doc__ or "").replace("{arguments}", indented)
+    self_param = inspect.Parameter("self", inspect.Parameter.POSITIONAL_OR_KEYWORD)
+    CupboardEnv.__init__.__signature__ = inspect.Signature(  # type: ignore[attr-defined]
+        [self_param, *signature_parameters()]
+    )
+
+
+_document_config()

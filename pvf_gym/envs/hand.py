@@ -124,7 +124,7 @@ class KeyboardOperator(HandOperator):
         self._keys: deque[int] = deque()
         self._lock = threading.Lock()
         self._listening: Any = None
-        camera = viewer_module.camera_id(self.env.scene.model, self.env.camera)
+        camera = viewer_module.camera_id(self.env.scene.model, self.env.config.render.camera)
         right, forward = viewer_module.screen_axes(self.env.scene.data, camera)
         up = np.array([0.0, 0.0, 1.0])
         v = viewer_module
