@@ -1,4 +1,5 @@
-"""numba helpers: calling a compiled function without type dispatch, and keeping caches honest.
+"""numba helpers: calling a compiled function without type dispatch, calling a C function
+by its address, and keeping caches honest.
 
 A numba dispatcher works out the numba type of every argument on each call before it
 picks the compiled version. For plain arrays that is fast, but for the named tuples of
@@ -15,6 +16,10 @@ from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
+from llvmlite import ir
+from numba import types
+from numba.extending import intrinsic
+
 
 def bound_entry_point(dispatcher: Any, example_args: Sequence[Any]) -> Callable[..., Any]:
     """The compiled entry point of ``dispatcher`` for the types of ``example_args``.
@@ -26,6 +31,41 @@ def bound_entry_point(dispatcher: Any, example_args: Sequence[Any]) -> Callable[
     signature = tuple(dispatcher.typeof_pyval(a) for a in example_args)
     dispatcher.compile(signature)
     return dispatcher.overloads[signature].entry_point
+
+
+def void_caller(kinds: str) -> Any:
+    """A numba intrinsic ``call(fn_address, args_tuple)`` for the C function ``void f(...)``.
+
+    ``kinds`` has one letter per C argument: ``p`` a pointer, ``i`` a C ``int``, ``d`` a
+    ``double``. Pointers and ints arrive as integers (an address, ``array.ctypes.data``) and
+    are converted to those types before the call; doubles arrive as floats. An address is a
+    plain integer, so a compiled loop that calls through it stays cacheable on disk: MuJoCo's
+    functions (:mod:`pvf_gym.scene.native`) and compiled assistance plug-ins
+    (:mod:`pvf_gym.assist.plugins`) are called this way.
+    """
+    i8p = ir.IntType(8).as_pointer()
+    i32 = ir.IntType(32)
+    c_types = {"p": i8p, "i": i32, "d": ir.DoubleType()}
+    fnty = ir.FunctionType(ir.VoidType(), [c_types[k] for k in kinds])
+
+    @intrinsic
+    def call(typingctx: Any, fn: Any, args: Any) -> Any:
+        def codegen(context: Any, builder: Any, signature: Any, llargs: Any) -> Any:
+            fn_addr, tup = llargs
+            values = []
+            for j, kind in enumerate(kinds):
+                v = builder.extract_value(tup, j)
+                if kind == "p":
+                    v = builder.inttoptr(v, i8p)
+                elif kind == "i":
+                    v = builder.trunc(v, i32)
+                values.append(v)
+            builder.call(builder.inttoptr(fn_addr, fnty.as_pointer()), values)
+            return context.get_dummy_value()
+
+        return types.void(fn, args), codegen
+
+    return call
 
 
 SOURCE_STAMP = "pvf_gym_sources.sha256"

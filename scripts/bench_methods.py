@@ -29,7 +29,10 @@ from pvf_gym.envs import CupboardEnv
 from pvf_gym.jit import bound_entry_point
 from pvf_gym.scene import CupboardScene
 
-METHODS = ("paper", "hard", "escape", "blend", "confidence")
+METHODS = assist.available()
+"""Every compiled method installed: the built-ins and any plug-in."""
+BASE = assist.DEFAULT_METHOD
+PYTHON_BASE = f"python_{BASE}"
 
 
 def tick_rounds(n_guides: int, repeats: int, rounds: int) -> dict[str, float]:
@@ -89,8 +92,8 @@ class PythonPaper:
 
 def env_rates(steps: int, rounds: int) -> dict[str, float]:
     """Best-of-rounds env steps/s in multi, under the same seeded push, per method."""
-    assist.register("python_paper", PythonPaper)
-    names = (*METHODS, "python_paper")
+    assist.register(PYTHON_BASE, PythonPaper)
+    names = (*METHODS, PYTHON_BASE)
     envs = {m: CupboardEnv(assistance_method=m) for m in names}
     rng = np.random.default_rng(0)
     actions = rng.uniform(-0.5, 0.5, size=(steps, 3)).astype(np.float32)
@@ -117,12 +120,12 @@ def main() -> None:
         us = tick_rounds(n, args.repeats, args.rounds)
         for name in METHODS:
             print(f"compiled tick, N = {n:>2}, {name:<10}: {us[name]:7.2f} µs   "
-                  f"{us[name] / us['paper']:5.2f} x paper   (target <= 2)")  # fmt: skip
+                  f"{us[name] / us[BASE]:5.2f} x {BASE}   (target <= 2)")  # fmt: skip
     rates = env_rates(args.env_steps, args.rounds)
     for name, rate in rates.items():
-        print(f"env steps/s, {name:<12}: {rate:8.0f}   {rate / rates['paper']:6.3f} x paper")
-    print(f"a Python method makes the env {rates['paper'] / rates['python_paper']:.1f} x slower "
-          "than the built-in paper")  # fmt: skip
+        print(f"env steps/s, {name:<12}: {rate:8.0f}   {rate / rates[BASE]:6.3f} x {BASE}")
+    print(f"a Python method makes the env {rates[BASE] / rates[PYTHON_BASE]:.1f} x slower "
+          f"than the built-in {BASE}")  # fmt: skip
     print(f"load average at end: {os.getloadavg()[0]:.2f}")
 
 

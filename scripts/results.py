@@ -29,6 +29,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from pvf_gym import assist
+
 ROOT = Path(__file__).resolve().parent.parent
 FRAGMENTS = ROOT / "docs" / "results" / "_fragments"
 IMAGES = ROOT / "docs" / "img" / "results"
@@ -77,7 +79,7 @@ RESULTS: tuple[Result, ...] = (
                                    "--env-kwarg", "guides=assets/three_shelves_guides.npz",
                                    "--out", _runs("scene_three_shelves"), "--no-progress"),
            table=f"{_runs('scene_three_shelves')}/table.md"),
-    Result("leaderboard", ("pvf", "benchmark", "--methods", "paper,hard,escape,blend,confidence",
+    Result("leaderboard", ("pvf", "benchmark", "--methods", ",".join(assist.builtins()),
                            "--env-id", "pvf_gym/Cupboard-v0", "--env-id", "pvf_gym/Fork-v0",
                            "--operators", "straight20=agents:StraightPushOperator?force_limit=20",
                            "--episodes", "3", "--workers", "2", "--out", _runs("leaderboard"),

@@ -39,7 +39,7 @@ def test_config_and_keywords_make_the_same_env() -> None:
         np.testing.assert_array_equal(a, b)
     # The default differs: the run above is not the default env's.
     default = _rollout(gym.make(pvf_gym.ENV_ID), 2, 40)
-    assert not all(np.array_equal(a, b) for a, b in zip(default, _rollout(by_kwargs, 2, 40)))
+    assert not all(np.array_equal(a, b) for a, b in zip(default, _rollout(by_kwargs, 2, 40), strict=True))
 
 
 def test_keywords_beside_a_config_override_it_and_round_trip() -> None:

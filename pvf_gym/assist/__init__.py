@@ -13,7 +13,13 @@ Built-in methods, one module each, compiled into the physics loop:
 
 :func:`resolve` turns the env's ``assistance_method`` (a registered name or
 ``MODULE:FACTORY``) and ``assistance_params`` into an :class:`AssistanceChoice`;
-:func:`available` lists the registered names, :func:`register` adds a Python method by name.
+:func:`available` lists the registered names, the one list the CLI's choices and help, the
+docs and the scripts are made from; :func:`register` adds a Python method by name.
+
+Adding a method touches its module and one registry entry: a built-in's line in
+``_BUILTIN`` (with its code and its branch in :mod:`~pvf_gym.assist.compiled`, the hot
+path's dispatch), or, for a compiled method outside the package, the entry point of its
+distribution (:mod:`~pvf_gym.assist.plugins`), which the physics loop calls by address.
 """
 
 from __future__ import annotations
@@ -26,7 +32,7 @@ from typing import Any
 
 import numpy as np
 
-from pvf_gym.assist import blend, confidence, escape, hard, paper
+from pvf_gym.assist import blend, confidence, escape, hard, paper, plugins
 from pvf_gym.assist.base import (
     BLEND,
     CONFIDENCE,
@@ -34,6 +40,7 @@ from pvf_gym.assist.base import (
     EXTERNAL,
     HARD,
     PAPER,
+    PLUGIN,
     FloatArray,
     MethodInputs,
     PythonMethod,
@@ -48,6 +55,18 @@ _BUILTIN: dict[str, tuple[int, ModuleType]] = {
     "confidence": (CONFIDENCE, confidence),
 }
 _USER: dict[str, Callable[..., PythonMethod]] = {}
+
+DEFAULT_METHOD = "paper"
+"""The env's ``assistance_method`` default: eq. (21)-(22) of the paper."""
+
+
+def _compiled(name: str) -> tuple[int, Any] | None:
+    """(code, module) of a compiled method, built-in or plug-in; None for any other name."""
+    if name in _BUILTIN:
+        return _BUILTIN[name]
+    if name in plugins.names():
+        return PLUGIN, plugins.load(name).module
+    return None
 
 
 @dataclass(frozen=True)
@@ -72,13 +91,17 @@ class AssistanceChoice:
         """The float parameter array the compiled tick reads; ``lengths`` (N,) the guides' m."""
         if self.python is not None:
             return np.zeros(0)
-        return np.ascontiguousarray(_BUILTIN[self.name][1].pack(self.params, lengths), float)
+        code, module = _compiled(self.name) or (None, None)
+        packed = np.asarray(module.pack(self.params, lengths), dtype=float)
+        if code == PLUGIN:
+            packed = np.concatenate([[float(plugins.load(self.name).address)], packed])
+        return np.ascontiguousarray(packed)
 
     def state_size(self, n_guides: int) -> int:
         """Length of the method's state array (a Python method's q and w buffer: 2N)."""
         if self.python is not None:
             return 2 * n_guides
-        return int(_BUILTIN[self.name][1].state_size(n_guides))
+        return int((_compiled(self.name) or (0, None))[1].state_size(n_guides))
 
 
 def builtins() -> tuple[str, ...]:
@@ -87,20 +110,26 @@ def builtins() -> tuple[str, ...]:
 
 
 def available() -> tuple[str, ...]:
-    """Names ``assistance_method`` accepts besides ``MODULE:FACTORY``: built-ins, then registered."""
-    return (*_BUILTIN, *_USER)
+    """Names ``assistance_method`` accepts besides ``MODULE:FACTORY``.
+
+    The built-ins, then the installed compiled plug-ins, then Python methods registered in
+    this process.
+    """
+    return (*_BUILTIN, *plugins.names(), *_USER)
 
 
 def defaults(name: str) -> dict[str, float | str]:
-    """The default parameters of a built-in method (a copy)."""
-    if name not in _BUILTIN:
-        raise ValueError(f"unknown built-in assistance method {name!r}; valid: {', '.join(_BUILTIN)}")
-    return dict(_BUILTIN[name][1].DEFAULTS)
+    """The default parameters of a compiled method, built-in or plug-in (a copy)."""
+    found = _compiled(name)
+    if found is None:
+        valid = ", ".join((*_BUILTIN, *plugins.names()))
+        raise ValueError(f"unknown compiled assistance method {name!r}; valid: {valid}")
+    return dict(found[1].DEFAULTS)
 
 
 def register(name: str, factory: Callable[..., PythonMethod]) -> None:
     """Make a Python method available by ``name`` (in this process; workers must register too)."""
-    if name in _BUILTIN or ":" in name or not name:
+    if name in _BUILTIN or name in plugins.names() or ":" in name or not name:
         raise ValueError(f"cannot register an assistance method as {name!r}")
     _USER[name] = factory
 
@@ -117,8 +146,9 @@ def resolve(method: str = "paper", params: Mapping[str, Any] | None = None) -> A
     if params is not None and not isinstance(params, Mapping):
         raise ValueError(f"assistance_params must be a dict or None, got {params!r}")
     given = dict(params or {})
-    if method in _BUILTIN:
-        code, module = _BUILTIN[method]
+    found = _compiled(method)
+    if found is not None:
+        code, module = found
         unknown = sorted(set(given) - set(module.DEFAULTS))
         if unknown:
             valid = ", ".join(module.DEFAULTS) or "none"
@@ -168,6 +198,7 @@ def _one_line(err: BaseException) -> str:
 
 
 __all__ = [
+    "DEFAULT_METHOD",
     "AssistanceChoice",
     "MethodInputs",
     "PythonMethod",

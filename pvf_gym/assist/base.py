@@ -29,6 +29,12 @@ PAPER, HARD, ESCAPE, BLEND, CONFIDENCE = 0, 1, 2, 3, 4
 """Codes of the built-in methods (``ControllerState.mode[M_METHOD]``)."""
 EXTERNAL = 99
 """Code of a Python method: it wrote q into ``state[:N]`` and w into ``state[N:2N]``."""
+PLUGIN = 98
+"""Code of a compiled plug-in (:mod:`pvf_gym.assist.plugins`), called through its address."""
+PLUGIN_ADDRESS = 0
+"""Where a plug-in's packed parameters hold the address of its ``step`` (its own follow)."""
+PLUGIN_PARAMS = 1
+"""Where a plug-in's own packed parameters start."""
 
 
 class MethodInputs(NamedTuple):

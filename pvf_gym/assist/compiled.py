@@ -12,7 +12,21 @@ import numpy as np
 from numba import njit
 
 from pvf_gym.assist import blend, confidence, escape, hard, paper
-from pvf_gym.assist.base import BLEND, CONFIDENCE, ESCAPE, EXTERNAL, HARD, PAPER
+from pvf_gym.assist.base import (
+    BLEND,
+    CONFIDENCE,
+    ESCAPE,
+    EXTERNAL,
+    HARD,
+    PAPER,
+    PLUGIN,
+    PLUGIN_ADDRESS,
+    PLUGIN_PARAMS,
+)
+from pvf_gym.jit import void_caller
+
+_call_plugin = void_caller("ppppppppiid")
+"""A plug-in's ``step`` (:data:`pvf_gym.assist.plugins.SIGNATURE`) by its address."""
 
 
 @njit(cache=True, error_model="numpy")
@@ -42,6 +56,34 @@ def weigh(
         for i in range(n):
             q[i] = state[i]
             w[i] = state[n + i]
+    elif code == PLUGIN:
+        plugin_step(params, state, fresh, dt, maha, eps_sq, phases, xd, q, w)
+
+
+@njit(cache=True, error_model="numpy")
+def plugin_step(
+    params: np.ndarray, state: np.ndarray, fresh: bool, dt: float, maha: np.ndarray,
+    eps_sq: np.ndarray, phases: np.ndarray, xd: np.ndarray, q: np.ndarray, w: np.ndarray,
+) -> None:  # fmt: skip
+    """Call a plug-in's ``step`` on contiguous copies of the inputs (columns of the tick's
+    guide outputs are strided), then copy its q and w out."""
+    n = q.shape[0]
+    buf = np.empty(5 * n + 3)
+    for i in range(n):
+        buf[i] = maha[i]
+        buf[n + i] = eps_sq[i]
+        buf[2 * n + i] = phases[i]
+    for r in range(3):
+        buf[5 * n + r] = xd[r]
+    at = buf.ctypes.data
+    _call_plugin(
+        int(params[PLUGIN_ADDRESS]),
+        (params.ctypes.data + 8 * PLUGIN_PARAMS, state.ctypes.data, at, at + 8 * n,
+         at + 16 * n, at + 40 * n, at + 24 * n, at + 32 * n, n, 1 if fresh else 0, dt),
+    )  # fmt: skip
+    for i in range(n):
+        q[i] = buf[3 * n + i]
+        w[i] = buf[4 * n + i]
 
 
 @njit(cache=True, error_model="numpy")

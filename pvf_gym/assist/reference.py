@@ -9,8 +9,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from pvf_gym.assist import blend, confidence, escape, hard, paper
-from pvf_gym.assist.base import BLEND, CONFIDENCE, ESCAPE, EXTERNAL, HARD, PAPER, FloatArray
+from pvf_gym.assist import blend, confidence, escape, hard, paper, plugins
+from pvf_gym.assist.base import (
+    BLEND,
+    CONFIDENCE,
+    ESCAPE,
+    EXTERNAL,
+    HARD,
+    PAPER,
+    PLUGIN,
+    PLUGIN_ADDRESS,
+    PLUGIN_PARAMS,
+    FloatArray,
+)
 
 
 def reference_weigh(
@@ -31,6 +42,10 @@ def reference_weigh(
     if code == EXTERNAL:
         n = len(maha)
         return state[:n].copy(), state[n : 2 * n].copy()
+    if code == PLUGIN:
+        method = plugins.by_address(int(params[PLUGIN_ADDRESS])).module
+        q, w = method.reference(params[PLUGIN_PARAMS:], state, fresh, dt, maha, eps_sq, phases, xd)
+        return np.asarray(q, dtype=np.float64), np.asarray(w, dtype=np.float64)
     raise ValueError(f"unknown method code {code}")
 
 

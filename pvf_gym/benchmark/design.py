@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from pvf_gym import assist
 from pvf_gym.control import ASSISTANCE_MODES
 
 # Env kwargs the benchmark sets itself, with the reason a user may not: the design's
@@ -38,8 +39,8 @@ RUNNER_ENV_KWARGS = {
 }
 
 
-DEFAULT_METHOD = "paper"
-"""The env's default ``assistance_method``: the paper's eq. (21)-(22)."""
+DEFAULT_METHOD = assist.DEFAULT_METHOD
+"""The env's default ``assistance_method`` (the one name in :mod:`pvf_gym.assist`)."""
 
 
 @dataclass(frozen=True)
@@ -195,8 +196,6 @@ def available_methods() -> tuple[str, ...]:
 
     A ``MODULE:FACTORY`` method is valid as well; the env checks it when it is built.
     """
-    from pvf_gym import assist
-
     return tuple(assist.available())
 
 

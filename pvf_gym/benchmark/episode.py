@@ -15,6 +15,7 @@ import gymnasium as gym
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.assist import DEFAULT_METHOD
 from pvf_gym.benchmark.operator import Operator
 
 FloatArray = NDArray[np.float64]
@@ -50,7 +51,7 @@ class EpisodeLog:
     intents: list[str] | None = None
     """The task the operator intends at each row (T+1), None: the episode's task throughout.
     Row 0 is the intent after ``operator.reset``, row t the one that chose step t's action."""
-    method: str = "paper"
+    method: str = DEFAULT_METHOD
     """The env's ``assistance_method`` (what "multi" ran)."""
     extra: dict[str, Any] = field(default_factory=dict)
 

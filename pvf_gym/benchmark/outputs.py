@@ -21,6 +21,7 @@ from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
+from pvf_gym.assist import DEFAULT_METHOD
 from pvf_gym.benchmark.leaderboard import method_comparison_markdown
 from pvf_gym.benchmark.report import main_table_lines, paper_tasks, plot_figure, table_markdown
 from pvf_gym.benchmark.results import read_episodes
@@ -107,7 +108,7 @@ def write_outputs(
     methods = methods_in(rows, recorded.get("methods"))
     if len(methods) <= 1:
         named = (
-            f"{title} (multi: method {methods[0]})" if methods and methods != ["paper"] else title
+            f"{title} (multi: method {methods[0]})" if methods and methods != [DEFAULT_METHOD] else title
         )
         summary, stats, table, brief, facets = report_set(rows, seed, tasks, named, groups, by)
     else:

@@ -17,6 +17,7 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from pvf_gym.assist import DEFAULT_METHOD
 from pvf_gym.benchmark.measures import APPENDED, COLUMNS
 from pvf_gym.files import atomic_write
 
@@ -138,7 +139,7 @@ def read_episodes(path: Path) -> list[dict[str, Any]]:
             }  # fmt: skip
             for col in ("time_s", "tracking_error_cm", "max_error_cm", "effort_Ns"):
                 typed[col] = float(row[col])
-            default_method = "paper" if row["mode"] == "multi" else ""
+            default_method = DEFAULT_METHOD if row["mode"] == "multi" else ""
             typed["method"] = row.get("method", default_method)
             for col in ("trapped_s", "wrong_guide_s", "disagreement_Ns"):
                 typed[col] = _optional_float(row.get(col))

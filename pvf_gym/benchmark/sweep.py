@@ -28,6 +28,7 @@ from typing import Any
 import matplotlib.pyplot as plt
 import numpy as np
 
+from pvf_gym.assist import DEFAULT_METHOD
 from pvf_gym.benchmark.report import MODE_COLOURS, MODE_LABELS
 from pvf_gym.benchmark.results import read_episodes
 from pvf_gym.benchmark.stats import summarise
@@ -72,7 +73,7 @@ def sweep_record(
     fixed: Mapping[str, Any],
     folders: Sequence[str],
     env_id: str = "pvf_gym/Cupboard-v0",
-    method: str = "paper",
+    method: str = DEFAULT_METHOD,
 ) -> dict[str, Any]:
     """The ``sweep.json`` of a grid: scene, method, parameters, fixed env kwargs, the points."""
     points = grid_points(params)
@@ -92,7 +93,7 @@ def check_same_grid(previous: Mapping[str, Any], record: Mapping[str, Any], wher
     A sweep.json from before scenes and methods were recorded ran the defaults.
     """
     keys = ("params", "env_kwargs", "env_id", "method")
-    defaults = {"env_id": "pvf_gym/Cupboard-v0", "method": "paper"}
+    defaults = {"env_id": "pvf_gym/Cupboard-v0", "method": DEFAULT_METHOD}
     if any(
         json.dumps(previous.get(k, defaults.get(k)), sort_keys=True)
         != json.dumps(record[k], sort_keys=True)

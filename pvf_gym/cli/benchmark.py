@@ -14,6 +14,7 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
+from pvf_gym import assist
 from pvf_gym.benchmark.backends import BackendError, import_ray
 from pvf_gym.benchmark.design import (
     DEFAULT_METHOD,
@@ -92,8 +93,8 @@ def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> 
         "--methods",
         default=DEFAULT_METHOD,
         help=f"(default {DEFAULT_METHOD!r}) comma-separated assistance methods compared in "
-        "'multi' (the env's assistance_method): registered names (pvf_gym.assist.available(), "
-        "e.g. paper,hard,escape,blend,confidence) or MODULE:FACTORY; 'none' and 'single' run "
+        "'multi' (the env's assistance_method): registered names (pvf_gym.assist.available(): "
+        f"{','.join(assist.available())}) or MODULE:FACTORY; 'none' and 'single' run "
         "once and are shared by every method",
     )
     p.add_argument(

@@ -10,6 +10,8 @@ from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from pvf_gym import assist
+
 
 def _positive_int(text: str) -> int:
     value = int(text)
@@ -81,9 +83,11 @@ def add_parser(sub: Any) -> None:
                    help="fixed virtual mechanisms (Section V.A, env frozen_phases=True)")  # fmt: skip
     p.add_argument("--energy-tank", action="store_true",
                    help="env energy_tank=True: weight changes are paid from an energy tank")  # fmt: skip
-    p.add_argument("--method", "--assistance-method", dest="method", default="paper",
-                   help="env assistance_method: how 'multi' weights the guides, a built-in "
-                   "(paper, hard, escape, blend, confidence) or MODULE:FACTORY (default: paper)")  # fmt: skip
+    p.add_argument("--method", "--assistance-method", dest="method",
+                   default=assist.DEFAULT_METHOD,
+                   help="env assistance_method: how 'multi' weights the guides, a registered "
+                   f"name ({', '.join(assist.available())}) or MODULE:FACTORY "
+                   f"(default: {assist.DEFAULT_METHOD})")  # fmt: skip
     p.add_argument("--method-param", "--assistance-param", dest="method_params",
                    type=_method_param, action="append", default=[], metavar="KEY=VALUE",
                    help="one entry of env assistance_params (repeatable), e.g. margin=0.1")  # fmt: skip

@@ -142,7 +142,7 @@ class ParallelGuideController:
         frozen_phases: bool = False,
         coriolis_compensation: bool = False,
         tank: TankConfig | None = None,
-        method: str = "paper",
+        method: str = assist.DEFAULT_METHOD,
         method_params: Mapping[str, Any] | None = None,
         guide_lengths: FloatArray | None = None,
     ) -> None:

@@ -167,7 +167,7 @@ class MethodOptions(_Group):
         _mode,
     )
     assistance_method: str = option(
-        "paper",
+        assist.DEFAULT_METHOD,
         'how "multi" weights the guides: '
         + ", ".join(f'`"{name}"`' for name in assist.builtins())
         + " (see `pvf_gym.assist`; `pvf_gym.assist.available()` lists them), or "

@@ -16,12 +16,11 @@ from __future__ import annotations
 import ctypes
 from functools import cache
 from pathlib import Path
-from typing import Any, NamedTuple
+from typing import NamedTuple
 
 import mujoco
-from llvmlite import ir
-from numba import types
-from numba.extending import intrinsic
+
+from pvf_gym.jit import void_caller
 
 
 class MujocoFunctions(NamedTuple):
@@ -65,35 +64,9 @@ def mujoco_functions() -> MujocoFunctions:
     )
 
 
-def _void_caller(kinds: str) -> Any:
-    """A numba intrinsic ``call(fn_address, args_tuple)`` for ``void f(...)``.
-
-    ``kinds`` has one letter per C argument: ``p`` for a pointer, ``i`` for a C ``int``.
-    All arguments arrive as int64 and are converted to those types before the call.
-    """
-    i8p = ir.IntType(8).as_pointer()
-    i32 = ir.IntType(32)
-    fnty = ir.FunctionType(ir.VoidType(), [i8p if k == "p" else i32 for k in kinds])
-
-    @intrinsic
-    def call(typingctx: Any, fn: Any, args: Any) -> Any:
-        def codegen(context: Any, builder: Any, signature: Any, llargs: Any) -> Any:
-            fn_addr, tup = llargs
-            values = []
-            for j, kind in enumerate(kinds):
-                v = builder.extract_value(tup, j)
-                values.append(builder.inttoptr(v, i8p) if kind == "p" else builder.trunc(v, i32))
-            builder.call(builder.inttoptr(fn_addr, fnty.as_pointer()), values)
-            return context.get_dummy_value()
-
-        return types.void(fn, args), codegen
-
-    return call
-
-
-call_pp = _void_caller("pp")
+call_pp = void_caller("pp")
 """mj_step1 / mj_step2."""
-call_ppp = _void_caller("ppp")
+call_ppp = void_caller("ppp")
 """mj_fullM."""
-call_ppppi = _void_caller("ppppi")
+call_ppppi = void_caller("ppppi")
 """mj_jacSite, mj_solveM."""

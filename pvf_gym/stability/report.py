@@ -12,6 +12,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pvf_gym import files
+from pvf_gym.assist import DEFAULT_METHOD
 from pvf_gym.stability.analysis import make_specs, run_trials, summarize
 from pvf_gym.stability.trials import (
     ABS_TOLERANCE,
@@ -181,7 +182,7 @@ class StabilityRun:
     kb_sweep: tuple[float, ...] = ()
     frozen_sweep: bool = False
     sweep_trials: int = 40
-    assistance_method: str = "paper"
+    assistance_method: str = DEFAULT_METHOD
     assistance_params: dict[str, Any] | None = None
     extra: dict[str, Any] = field(default_factory=dict)
 

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from typing import Any
 
+from pvf_gym.assist import DEFAULT_METHOD
 from pvf_gym.stability.trials import CONVERGED_P
 from pvf_gym.text import count
 
@@ -41,14 +42,14 @@ def summary_lines(
         for name, k in res["converged"].items()
     )
     mechanisms = "fixed (Section V.A)" if frozen else "moving (Section V.C)"
-    method = res.get("parameters", {}).get("assistance_method", "paper")
+    method = res.get("parameters", {}).get("assistance_method", DEFAULT_METHOD)
     lines = [
         f"{count(n, 'trial')} of {seconds:g} s on {count(workers, 'worker')}: {wall:.1f} s",
         f"where the arm came to rest (final p > {CONVERGED_P:g}): {converged}",
         f"virtual mechanisms {mechanisms}, energy tank {'on' if tank else 'off'}; storages "
         "checked at every step (* = the summary's --storage):",
     ]
-    if method != "paper":
+    if method != DEFAULT_METHOD:
         lines.insert(2, f"assistance method in 'multi': {method}")
     for name, c in res["candidates"].items():
         mark = "*" if name == res["storage"] else " "

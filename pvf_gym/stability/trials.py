@@ -9,6 +9,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.assist import DEFAULT_METHOD
+
 FloatArray = NDArray[np.float64]
 
 FORMAT_VERSION = 2
@@ -121,7 +123,7 @@ class TrialConfig:
     region: tuple[float, float, float, float] | None = None
     margin: float = 0.08
     clearance: float = 0.01
-    assistance_method: str = "paper"
+    assistance_method: str = DEFAULT_METHOD
     assistance_params: dict[str, Any] | None = None
 
     def __post_init__(self) -> None:
