@@ -65,6 +65,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agents.planning import PlannedPath, SubMovementPath
+from pvf_gym.benchmark.operator import BoundOperator, EnvFacts
 from pvf_gym.conventions import (
     DEFAULT_MAX_FORCE,
     OBS_GOAL,
@@ -341,7 +342,7 @@ def _cupboard_goals() -> FloatArray:
     return np.array([scene.goal_position(t) for t in scene.tasks])
 
 
-class ScriptedHuman:
+class ScriptedHuman(BoundOperator):
     """A scripted operator with the interface ``reset(seed)`` / ``__call__(obs, info)``.
 
     Args:
@@ -392,13 +393,12 @@ class ScriptedHuman:
     def __repr__(self) -> str:
         return f"ScriptedHuman(name={self.name!r}, route={self.route!r}, params={self.params})"
 
-    def bind(self, env: Any) -> None:
-        """Learn the env's ``max_force`` and ``dt`` (the benchmark calls this before reset)."""
-        base = env.unwrapped
-        self.max_force = float(base.max_force)
-        self.dt = float(base.dt)
+    def on_bind(self, facts: EnvFacts) -> None:
+        """Learn the env's ``max_force`` and ``dt`` (the benchmark binds before reset)."""
+        self.max_force = facts.max_force
+        self.dt = facts.dt
         if self._goals_from_env:
-            self.first_goal = np.array([base.task_goal(t) for t in base.tasks], dtype=np.float64)
+            self.first_goal = np.array([facts.goals[t] for t in facts.tasks], dtype=np.float64)
 
     @property
     def style(self) -> str:

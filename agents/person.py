@@ -66,6 +66,7 @@ from numpy.typing import NDArray
 
 from agents.planning import PlannedPath, PlanStack, StepClock
 from agents.scene_map import SceneMap
+from pvf_gym.benchmark.operator import BoundOperator, EnvFacts
 from pvf_gym.conventions import OBS_FORCE, OBS_GOAL, OBS_VELOCITY, OBS_WRIST
 
 FloatArray = NDArray[np.float64]
@@ -302,7 +303,7 @@ def draw_params(
     return PersonParams(**values)
 
 
-class Person:
+class Person(BoundOperator):
     """A person as an operator: ``bind(env)``, ``reset(seed)``, ``__call__(obs, info)``.
 
     Also a batch operator (:class:`pvf_gym.benchmark.operator.BatchOperator`):
@@ -335,14 +336,13 @@ class Person:
         return f"Person(name={self.name!r}, params={self.params})"
 
     # ------------------------------------------------------------------ the env's settings
-    def bind(self, env: Any) -> None:
+    def on_bind(self, facts: EnvFacts) -> None:
         """Learn the env's ``max_force``, ``dt``, tasks with their goals, and its scene."""
-        base = env.unwrapped
-        self.max_force = float(base.max_force)
-        self.dt = float(base.dt)
-        self.tasks = tuple(base.tasks)
-        self.goals = {t: np.asarray(base.task_goal(t), dtype=np.float64) for t in self.tasks}
-        self.scene_map = SceneMap.from_scene(base.scene)
+        self.max_force = facts.max_force
+        self.dt = facts.dt
+        self.tasks = facts.tasks
+        self.goals = dict(facts.goals)
+        self.scene_map = SceneMap.from_scene(facts.scene)
         self.delay_steps = int(round(self.params.delay / self.dt))
         self._clock = StepClock(self.dt)
         self._ring = None

@@ -12,10 +12,11 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from pvf_gym.benchmark.operator import BoundOperator, EnvFacts
 from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_GOAL, OBS_VELOCITY, OBS_WRIST
 
 
-class StraightPushOperator:
+class StraightPushOperator(BoundOperator):
     """Force = saturate(stiffness·(goal − x) − damping·ẋ), as a fraction of ``max_force``.
 
     Args:
@@ -38,9 +39,9 @@ class StraightPushOperator:
         self.max_force = max_force
         self.force_limit = force_limit
 
-    def bind(self, env: Any) -> None:
-        """Turn newtons into actions with ``env``'s ``max_force``."""
-        self.max_force = float(env.unwrapped.max_force)
+    def on_bind(self, facts: EnvFacts) -> None:
+        """Turn newtons into actions with the env's ``max_force``."""
+        self.max_force = facts.max_force
 
     def reset(self, seed: int | None = None) -> None:
         """Nothing to reset: the push is deterministic."""

@@ -37,6 +37,7 @@ from numpy.typing import NDArray
 
 from agents.limits import LimitRows, Limits
 from pvf_gym import files
+from pvf_gym.benchmark.operator import BoundOperator, EnvFacts
 from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_FORCE
 from pvf_gym.paths import asset_path
 
@@ -150,7 +151,7 @@ def _check_mask(seeds: Sequence[int | None], mask: NDArray[np.bool_]) -> NDArray
     return rows
 
 
-class TrainedOperator:
+class TrainedOperator(BoundOperator):
     """A trained policy as an operator: ``reset(seed)`` and ``__call__(obs, info)``.
 
     The policy acts deterministically (the Gaussian's mean, or SAC's squashed mean), so
@@ -183,9 +184,9 @@ class TrainedOperator:
         self.train_max_force = trained_max_force(self.metadata)
         self.env_max_force = self.train_max_force
 
-    def bind(self, env: Any) -> None:
-        """Act in ``env``'s force units: its ``max_force`` may differ from the training env's."""
-        self.env_max_force = float(env.unwrapped.max_force)
+    def on_bind(self, facts: EnvFacts) -> None:
+        """Act in the env's force units: its ``max_force`` may differ from the training env's."""
+        self.env_max_force = facts.max_force
 
     @classmethod
     def from_files(
@@ -263,7 +264,7 @@ def _predict_rows(policy: Policy, seen: NDArray[np.float32]) -> NDArray[np.float
     return commands.reshape(len(seen), *ACTION_SHAPE)
 
 
-class LimitedOperator:
+class LimitedOperator(BoundOperator):
     """A trained policy acting as the limited person it was trained as (:mod:`agents.limits`).
 
     ``pvf benchmark`` hands operators the env's raw observations; the policy was trained
@@ -291,17 +292,16 @@ class LimitedOperator:
         self._single = LimitRows(limits, self._dt, self.train_max_force)
         self._batch = LimitRows(limits, self._dt, self.train_max_force)
 
-    def bind(self, env: Any) -> None:
-        """Act in ``env``: the limits at its ``dt``, the forces in its ``max_force`` units.
+    def on_bind(self, facts: EnvFacts) -> None:
+        """Act in the env: the limits at its ``dt``, the forces in its ``max_force`` units.
 
         The policy keeps the units it was trained in: the felt force it sees and the force
         it commands are converted, so the newtons it applies do not change with the env's
         ``max_force`` (up to the env's box). Every row starts afresh, and the number of
         batch rows is fixed again by the next batch call.
         """
-        base = env.unwrapped
-        self.env_max_force = float(base.max_force)
-        self._dt = float(base.dt)
+        self.env_max_force = facts.max_force
+        self._dt = facts.dt
         self._single = LimitRows(self.limits, self._dt, self.train_max_force)
         self._batch = LimitRows(self.limits, self._dt, self.train_max_force)
 

@@ -56,6 +56,9 @@ def test_config_is_read_only() -> None:
         env.unwrapped.config = EnvConfig()
     with pytest.raises(dataclasses.FrozenInstanceError):
         env.unwrapped.config.limits.max_force = 1.0  # type: ignore[misc]
+    with pytest.raises(AttributeError, match="reset_noise_scale is read-only"):
+        env.unwrapped.reset_noise_scale = 0.2
+    assert env.unwrapped.reset_noise_scale == 0.01
 
 
 def test_pickle_and_deepcopy_keep_a_config_made_env() -> None:

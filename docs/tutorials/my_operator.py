@@ -4,7 +4,10 @@ An operator is any object with ``reset(seed)`` and
 ``__call__(obs, info) -> action`` (the :class:`pvf_gym.benchmark.Operator`
 protocol). The action is the force at the wrist in units of the env's
 ``max_force``, shape (3,). This one reads the observation only: ``obs[3:6]`` is
-the wrist velocity and ``obs[9:12]`` the vector from the wrist to the goal.
+the wrist velocity and ``obs[9:12]`` the vector from the wrist to the goal. It
+subclasses :class:`pvf_gym.benchmark.operator.BoundOperator`, whose ``bind`` hands
+it the env's facts (an ``EnvFacts``) before the first episode: it takes the env's
+``max_force`` from them, so its force in newtons is the same at any ``max_force``.
 
 Run it here in the three assistance modes::
 
@@ -30,11 +33,10 @@ from numpy.typing import NDArray
 
 import pvf_gym  # noqa: F401  (registers pvf_gym/Cupboard-v0)
 from pvf_gym.benchmark import Operator, run_episode
+from pvf_gym.benchmark.operator import BoundOperator, EnvFacts
 
-MAX_FORCE = 40.0  # N at action 1: the env's default max_force
 
-
-class SpringHand:
+class SpringHand(BoundOperator):
     """Pull toward the goal: ``stiffness`` N/m, ``damping`` N·s/m, at most ``limit`` N.
 
     A little force noise, seeded by ``reset``, makes each episode a different trial
@@ -56,6 +58,10 @@ class SpringHand:
             noise,
         )
         self.rng = np.random.default_rng()
+        self.max_force = 40.0  # N at action 1, until bind tells the env's
+
+    def on_bind(self, facts: EnvFacts) -> None:
+        self.max_force = facts.max_force
 
     def reset(self, seed: int | None = None) -> None:
         self.rng = np.random.default_rng(seed)
@@ -69,7 +75,7 @@ class SpringHand:
         norm = float(np.linalg.norm(force))
         if norm > self.limit:
             force *= self.limit / norm
-        return (force / MAX_FORCE).astype(np.float32)
+        return (force / self.max_force).astype(np.float32)
 
 
 def make(
@@ -110,7 +116,7 @@ class SpringHands(SpringHand):
         force = force + np.stack([rng.normal(0.0, self.noise, 3) for rng in self.rngs])
         norm = np.sqrt(force[:, 0] ** 2 + force[:, 1] ** 2 + force[:, 2] ** 2)
         scale = np.minimum(1.0, self.limit / np.maximum(norm, 1e-12))
-        return (force * scale[:, None] / MAX_FORCE).astype(np.float32)
+        return (force * scale[:, None] / self.max_force).astype(np.float32)
 
     def __call__(
         self, obs: NDArray[np.float32], info: dict[str, Any]
@@ -130,6 +136,7 @@ def main() -> None:
           f"{'error [cm]':>12}{'collisions':>12}")
     for mode in ("none", "single", "multi"):
         env = gym.make("pvf_gym/Cupboard-v0", assistance=mode)
+        operator.bind(env)
         for task in env.unwrapped.tasks:
             log = run_episode(env, operator, seed=0, task=task)
             error_cm = 100 * float(np.mean(log.tracking_errors))

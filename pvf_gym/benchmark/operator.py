@@ -12,16 +12,20 @@ worker after the pool has started.
 
 **The env's settings** (optional): an operator that needs the env it drives (its
 ``max_force`` to turn newtons into actions, its ``dt``, its tasks and goals, its scene) has a
-method ``bind(env)``. :func:`bind_operator` calls it once after the operator is built and
-before its first ``reset``: in every benchmark worker (once per env-kwargs set), in
-:func:`check_operator`, and in the trainers' evaluation. An operator without ``bind`` works
-as before. The built-in operators all have one, so ``--env-kwarg max_force=20`` does not
-change the force in newtons any of them applies.
+method ``bind(facts)``, which receives them as one value, an :class:`EnvFacts`.
+:func:`bind_operator` calls it once after the operator is built and before its first
+``reset``: in every benchmark worker (once per env-kwargs set), in :func:`check_operator`,
+and in the trainers' evaluation. An operator without ``bind`` works as before.
+:class:`BoundOperator` is the base class that supplies ``bind`` (it also takes an env and
+reads its facts); a subclass says what it takes from them in :meth:`BoundOperator.on_bind`.
+The built-in operators all are such, so ``--env-kwarg max_force=20`` does not change the
+force in newtons any of them applies.
 """
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
@@ -47,16 +51,66 @@ class Operator(Protocol):
         ...
 
 
-def bind_operator(operator: Any, env: Any) -> None:
-    """Call ``operator.bind(env)`` if the operator has one (see the module docstring).
+@dataclass(frozen=True)
+class EnvFacts:
+    """What an operator may learn of the env it drives, as one value.
 
-    ``env`` has the settings and scene of the env the operator will drive (wrapped or not;
-    read ``env.unwrapped``). It need not be the very copy: a benchmark worker binds each
-    operator once, to one copy of a vector env, so ``bind`` must not keep the env's state.
+    ``max_force`` the force at action 1 (N), ``dt`` the operator's step (s), ``tasks`` the
+    task names in the env's order, ``goals`` each task's goal (wrist position at placement,
+    m), and ``scene`` the env's :class:`~pvf_gym.scene.CupboardScene`, for its geometry (a
+    person draws their map of the furniture from it): settings and geometry only, never an
+    episode's state.
+    """
+
+    max_force: float
+    dt: float
+    tasks: tuple[str, ...]
+    goals: Mapping[str, NDArray[np.float64]]
+    scene: Any
+
+    @classmethod
+    def of(cls, env: Any) -> EnvFacts:
+        """The facts of ``env`` (wrapped or not: read through ``env.unwrapped``)."""
+        base = env.unwrapped
+        tasks = tuple(base.tasks)
+        return cls(
+            max_force=float(base.max_force),
+            dt=float(base.dt),
+            tasks=tasks,
+            goals={t: np.asarray(base.task_goal(t), dtype=np.float64) for t in tasks},
+            scene=base.scene,
+        )
+
+
+class BoundOperator:
+    """Base class of operators that learn the env from its :class:`EnvFacts`.
+
+    It supplies ``bind``; a subclass overrides :meth:`on_bind` to take what it needs.
+    ``facts`` is None until the first ``bind``.
+    """
+
+    facts: EnvFacts | None = None
+
+    def bind(self, env: EnvFacts | Any) -> None:
+        """Learn the env: ``env`` is its :class:`EnvFacts`, or an env to read them from."""
+        facts = env if isinstance(env, EnvFacts) else EnvFacts.of(env)
+        self.facts = facts
+        self.on_bind(facts)
+
+    def on_bind(self, facts: EnvFacts) -> None:
+        """Take what this operator needs from ``facts`` (here: nothing besides ``facts``)."""
+
+
+def bind_operator(operator: Any, env: Any) -> None:
+    """Call ``operator.bind(EnvFacts.of(env))`` if the operator has one (module docstring).
+
+    ``env`` is an env with the settings and scene of the env the operator will drive
+    (wrapped or not). It need not be the very copy: a benchmark worker binds each operator
+    once, to one copy of a vector env, so the facts hold no episode state.
     """
     bind = getattr(operator, "bind", None)
     if callable(bind):
-        bind(env)
+        bind(EnvFacts.of(env))
 
 
 @runtime_checkable

@@ -23,7 +23,7 @@ import inspect
 import os
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass, field
-from typing import Any, ClassVar
+from typing import Any, ClassVar, Generic, TypeVar
 
 from pvf_gym import assist
 from pvf_gym.control import ControllerGains, TankConfig, check_mode
@@ -329,6 +329,32 @@ class EnvConfig:
         return {
             name: getattr(getattr(self, group), name) for name, group in self.keywords().items()
         }
+
+
+T = TypeVar("T")
+
+
+class ConfigValue(Generic[T]):
+    """A read-only attribute of the env that is one keyword of its config (``env.max_force``).
+
+    Assigning it raises: the env was built with its config, and a changed value would not
+    reach what was built from it (the controller, the bound kernels, ``EzPickle``).
+    """
+
+    def __set_name__(self, owner: type, name: str) -> None:
+        self.name = name
+        self.group = EnvConfig.keywords()[name]
+
+    def __get__(self, env: Any, owner: type | None = None) -> T:
+        if env is None:
+            return self  # type: ignore[return-value]
+        return getattr(getattr(env.config, self.group), self.name)  # type: ignore[no-any-return]
+
+    def __set__(self, env: Any, value: T) -> None:
+        raise AttributeError(
+            f"{self.name} is read-only: make the env with {self.name}={value!r} "
+            f"(its config, env.unwrapped.config.{self.group}.{self.name}, is frozen)"
+        )
 
 
 def _default_text(value: Any) -> str:

@@ -21,7 +21,13 @@ from pvf_gym.control import ParallelGuideController, check_mode
 from pvf_gym.control.interface import GuideEval, RobotState
 from pvf_gym.conventions import OBS_SIZE
 from pvf_gym.envs import markers
-from pvf_gym.envs.config import RENDER_MODES, EnvConfig, arguments_table, signature_parameters
+from pvf_gym.envs.config import (
+    RENDER_MODES,
+    ConfigValue,
+    EnvConfig,
+    arguments_table,
+    signature_parameters,
+)
 from pvf_gym.envs.core import R_TOTAL, BatchItem, RewardWeights, StepCore
 from pvf_gym.envs.observe import O_TRACKING
 from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_python
@@ -314,20 +320,17 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         """The configuration this env was built with (frozen; read-only here too)."""
         return self._config
 
-    @property
-    def task(self) -> str | None:
-        """The ``task`` keyword: the task of every episode, or None to draw one per reset."""
-        return self._config.physics.task
-
-    @property
-    def max_force(self) -> float:
-        """Operator force at action 1, N (the ``max_force`` keyword)."""
-        return self._config.limits.max_force
-
-    @property
-    def frame_skip(self) -> int:
-        """Physics steps per operator step (the ``frame_skip`` keyword)."""
-        return self._config.physics.frame_skip
+    # The keywords the env has always shown as attributes: read-only views of its config.
+    task: ConfigValue[str | None] = ConfigValue()
+    max_force: ConfigValue[float] = ConfigValue()
+    frame_skip: ConfigValue[int] = ConfigValue()
+    reset_noise_scale: ConfigValue[float] = ConfigValue()
+    success_tolerance: ConfigValue[float] = ConfigValue()
+    success_speed: ConfigValue[float] = ConfigValue()
+    width: ConfigValue[int] = ConfigValue()
+    height: ConfigValue[int] = ConfigValue()
+    camera: ConfigValue[str] = ConfigValue()
+    show_guides: ConfigValue[bool] = ConfigValue()
 
     def __deepcopy__(self, memo: dict[int, Any]) -> CupboardEnv:
         """A new env of the same kwargs that continues exactly as this one (see Copies).
