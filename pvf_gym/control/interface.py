@@ -38,17 +38,20 @@ N_MODE = 4
 
 # Columns of TickOutputs.guide (N, 10), per guide.
 G_PHASE, G_SDOT, G_P, G_W, G_MAHA, G_DISS = 0, 1, 2, 3, 4, 5
-G_FORCE = slice(6, 9)
+G_F0 = 6
+"""First column of the per-guide force F_vm: the int the compiled kernel indexes by."""
+G_FORCE = slice(G_F0, G_F0 + 3)
 G_EPS_SQ = 9
 N_GUIDE_COLS = 10
 
 # TickOutputs.vector (13,). V_REMOVAL: a method's force besides its weighted springs
-# (escape's tangent removal), part of V_FRES.
-V_FRES = slice(0, 3)
-V_XDOT = slice(3, 6)
-V_SATURATED = 6
-V_OMEGA = slice(7, 10)
-V_REMOVAL = slice(10, 13)
+# (escape's tangent removal), part of V_FRES. The *0 ints are the first entries of the
+# 3-vectors, which the compiled kernel slices by (numba folds ints, not slice objects).
+V_FRES0, V_XDOT0, V_SATURATED, V_OMEGA0, V_REMOVAL0 = 0, 3, 6, 7, 10
+V_FRES = slice(V_FRES0, V_FRES0 + 3)
+V_XDOT = slice(V_XDOT0, V_XDOT0 + 3)
+V_OMEGA = slice(V_OMEGA0, V_OMEGA0 + 3)
+V_REMOVAL = slice(V_REMOVAL0, V_REMOVAL0 + 3)
 N_VECTOR = 13
 
 # TickOutputs.energy (9,), J or W. E_REMOVAL: dt times the power of V_REMOVAL, J (what the

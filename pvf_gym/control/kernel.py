@@ -17,30 +17,8 @@ import numpy as np
 from numba import njit
 
 from pvf_gym.assist.compiled import has_removal, removal_into, weigh
+from pvf_gym.control import interface as ifc
 from pvf_gym.control.interface import (
-    E_DISSIPATION,
-    E_KINETIC,
-    E_LYAPUNOV,
-    E_ORIENTATION,
-    E_POSTURE,
-    E_REMOVAL,
-    E_STORAGE,
-    E_TANK,
-    E_WEIGHTS,
-    G_DISS,
-    G_EPS_SQ,
-    G_MAHA,
-    G_P,
-    G_PHASE,
-    G_SDOT,
-    G_W,
-    M_ACTIVE,
-    M_FRESH,
-    M_METHOD,
-    M_MODE,
-    MODE_MULTI,
-    MODE_SINGLE,
-    V_SATURATED,
     ControllerState,
     GuideEval,
     RobotState,
@@ -49,8 +27,6 @@ from pvf_gym.control.interface import (
 )
 from pvf_gym.control.redundancy import TASK_INERTIA_REG
 from pvf_gym.control.tank import RAMP_FRACTION
-
-G_F0 = 6  # first column of the per-guide force F_vm (interface.G_FORCE)
 
 
 @njit(cache=True, error_model="numpy")
@@ -112,9 +88,9 @@ def tick(
     cov = guides.cov
     og = out.guide
 
-    xd = out.vector[3:6]
-    om = out.vector[7:10]
-    f_res = out.vector[0:3]
+    xd = out.vector[ifc.V_XDOT0 : ifc.V_XDOT0 + 3]
+    om = out.vector[ifc.V_OMEGA0 : ifc.V_OMEGA0 + 3]
+    f_res = out.vector[ifc.V_FRES0 : ifc.V_FRES0 + 3]
     for r in range(3):
         f_res[r] = 0.0
         acc_p = 0.0
@@ -157,36 +133,36 @@ def tick(
         ed0 = j0 * s_dot - xd[0]
         ed1 = j1 * s_dot - xd[1]
         ed2 = j2 * s_dot - xd[2]
-        og[i, G_PHASE] = s
-        og[i, G_SDOT] = s_dot
-        og[i, G_MAHA] = maha
-        og[i, G_EPS_SQ] = e0 * e0 + e1 * e1 + e2 * e2
-        og[i, G_DISS] = b * (ed0 * ed0 + ed1 * ed1 + ed2 * ed2) + b_vm * s_dot * s_dot
-        og[i, G_F0] = k * e0 + b * ed0
-        og[i, G_F0 + 1] = k * e1 + b * ed1
-        og[i, G_F0 + 2] = k * e2 + b * ed2
+        og[i, ifc.G_PHASE] = s
+        og[i, ifc.G_SDOT] = s_dot
+        og[i, ifc.G_MAHA] = maha
+        og[i, ifc.G_EPS_SQ] = e0 * e0 + e1 * e1 + e2 * e2
+        og[i, ifc.G_DISS] = b * (ed0 * ed0 + ed1 * ed1 + ed2 * ed2) + b_vm * s_dot * s_dot
+        og[i, ifc.G_F0] = k * e0 + b * ed0
+        og[i, ifc.G_F0 + 1] = k * e1 + b * ed1
+        og[i, ifc.G_F0 + 2] = k * e2 + b * ed2
         s_new = s + s_dot * params.dt
         state.phases[i] = 0.0 if s_new < 0.0 else (1.0 if s_new > 1.0 else s_new)
 
-    # The assistance method's intent estimate q (G_P) and the weights it asks for (G_W)
+    # The assistance method's intent estimate q (ifc.G_P) and the weights it asks for (ifc.G_W)
     # (pvf_gym.assist; "paper" is eq. (21)-(22)), the mode's weights, and ΔΦ of the change.
-    mode = state.mode[M_MODE]
-    active = state.mode[M_ACTIVE]
-    method = state.mode[M_METHOD]
-    fresh = state.mode[M_FRESH] != 0
+    mode = state.mode[ifc.M_MODE]
+    active = state.mode[ifc.M_ACTIVE]
+    method = state.mode[ifc.M_METHOD]
+    fresh = state.mode[ifc.M_FRESH] != 0
     weigh(
-        method, state.method_params, state.method_state, fresh, params.dt, og[:, G_MAHA],
-        og[:, G_EPS_SQ], og[:, G_PHASE], xd, og[:, G_P], og[:, G_W],
+        method, state.method_params, state.method_state, fresh, params.dt, og[:, ifc.G_MAHA],
+        og[:, ifc.G_EPS_SQ], og[:, ifc.G_PHASE], xd, og[:, ifc.G_P], og[:, ifc.G_W],
     )  # fmt: skip
     charge = params.energy_tank and not fresh
     d_phi = 0.0
     for i in range(n):
-        if mode == MODE_SINGLE:
-            og[i, G_W] = 1.0 if i == active else 0.0
-        elif mode != MODE_MULTI:
-            og[i, G_W] = 0.0
+        if mode == ifc.MODE_SINGLE:
+            og[i, ifc.G_W] = 1.0 if i == active else 0.0
+        elif mode != ifc.MODE_MULTI:
+            og[i, ifc.G_W] = 0.0
         if charge:
-            d_phi += 0.5 * k * (og[i, G_W] - state.weights[i]) * og[i, G_EPS_SQ]
+            d_phi += 0.5 * k * (og[i, ifc.G_W] - state.weights[i]) * og[i, ifc.G_EPS_SQ]
 
     # The tank pays for a weight change that raises the potential (see tank.py).
     if charge:
@@ -196,31 +172,31 @@ def tick(
             u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
             beta = min(1.0, u * u * (3.0 - 2.0 * u), max(T - params.tank_min, 0.0) / d_phi)
             for i in range(n):
-                og[i, G_W] = state.weights[i] + beta * (og[i, G_W] - state.weights[i])
+                og[i, ifc.G_W] = state.weights[i] + beta * (og[i, ifc.G_W] - state.weights[i])
             d_phi *= beta
         state.tank[0] -= d_phi
-    state.mode[M_FRESH] = 0
+    state.mode[ifc.M_FRESH] = 0
 
     # Eq. (10), the weighted potential of eq. (12) and the guides' dissipation.
     potential = 0.0
     dissipated = 0.0
     for i in range(n):
-        w = og[i, G_W]
+        w = og[i, ifc.G_W]
         state.weights[i] = w
         if w != 0.0:
             for r in range(3):
-                f_res[r] += w * og[i, G_F0 + r]
-            potential += w * og[i, G_EPS_SQ]
-            dissipated += w * og[i, G_DISS]
+                f_res[r] += w * og[i, ifc.G_F0 + r]
+            potential += w * og[i, ifc.G_EPS_SQ]
+            dissipated += w * og[i, ifc.G_DISS]
 
     # A method's force besides its springs (escape's tangent removal) has no potential: the
     # tank pays its power ẋ_rᵀ F over the coming step, or scales it down (see tank.py).
     removal = 0.0
-    f_rem = out.vector[10:13]
+    f_rem = out.vector[ifc.V_REMOVAL0 : ifc.V_REMOVAL0 + 3]
     for r in range(3):
         f_rem[r] = 0.0
-    if mode == MODE_MULTI and has_removal(method):
-        removal_into(method, state.method_state, og[:, G_W], og[:, G_F0 : G_F0 + 3], jac_vm, f_rem)
+    if mode == ifc.MODE_MULTI and has_removal(method):
+        removal_into(method, state.method_state, og[:, ifc.G_W], og[:, ifc.G_F0 : ifc.G_F0 + 3], jac_vm, f_rem)
         power = f_rem[0] * xd[0] + f_rem[1] * xd[1] + f_rem[2] * xd[2]
         if charge:
             T = state.tank[0]
@@ -333,7 +309,7 @@ def tick(
             acc = lo
             saturated = 1.0
         out.tau[r] = acc
-    out.vector[V_SATURATED] = saturated
+    out.vector[ifc.V_SATURATED] = saturated
 
     if params.energy_tank and not fresh:
         T = state.tank[0] + params.dt * max(dissipated, 0.0)
@@ -341,12 +317,12 @@ def tick(
 
     lyap = kinetic + 0.5 * k * potential
     en = out.energy
-    en[E_LYAPUNOV] = lyap
-    en[E_STORAGE] = lyap + e_ori + e_post
-    en[E_TANK] = state.tank[0]
-    en[E_ORIENTATION] = e_ori
-    en[E_POSTURE] = e_post
-    en[E_DISSIPATION] = dissipated
-    en[E_WEIGHTS] = d_phi
-    en[E_KINETIC] = kinetic
-    en[E_REMOVAL] = removal
+    en[ifc.E_LYAPUNOV] = lyap
+    en[ifc.E_STORAGE] = lyap + e_ori + e_post
+    en[ifc.E_TANK] = state.tank[0]
+    en[ifc.E_ORIENTATION] = e_ori
+    en[ifc.E_POSTURE] = e_post
+    en[ifc.E_DISSIPATION] = dissipated
+    en[ifc.E_WEIGHTS] = d_phi
+    en[ifc.E_KINETIC] = kinetic
+    en[ifc.E_REMOVAL] = removal

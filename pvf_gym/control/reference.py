@@ -14,37 +14,10 @@ import numpy as np
 
 from pvf_gym.assist.reference import reference_removal, reference_weigh
 from pvf_gym.control import equations as eq
+from pvf_gym.control import interface as ifc
 from pvf_gym.control import redundancy as red
 from pvf_gym.control import tank
 from pvf_gym.control.interface import (
-    E_DISSIPATION,
-    E_KINETIC,
-    E_LYAPUNOV,
-    E_ORIENTATION,
-    E_POSTURE,
-    E_REMOVAL,
-    E_STORAGE,
-    E_TANK,
-    E_WEIGHTS,
-    G_DISS,
-    G_EPS_SQ,
-    G_FORCE,
-    G_MAHA,
-    G_P,
-    G_PHASE,
-    G_SDOT,
-    G_W,
-    M_ACTIVE,
-    M_FRESH,
-    M_METHOD,
-    M_MODE,
-    MODE_MULTI,
-    MODE_SINGLE,
-    V_FRES,
-    V_OMEGA,
-    V_REMOVAL,
-    V_SATURATED,
-    V_XDOT,
     ControllerState,
     FloatArray,
     GuideEval,
@@ -57,9 +30,9 @@ from pvf_gym.control.interface import (
 def target_weights(mode: int, active: int, w_method: FloatArray) -> FloatArray:
     """The weights each assistance mode asks for: the method's (multi), one-hot on the
     intended guide (single), zeros (none)."""
-    if mode == MODE_MULTI:
+    if mode == ifc.MODE_MULTI:
         return w_method.copy()
-    if mode == MODE_SINGLE:
+    if mode == ifc.MODE_SINGLE:
         return np.eye(len(w_method))[active]
     return np.zeros(len(w_method))
 
@@ -108,13 +81,13 @@ def reference_tick(
     eps = means - x_r[None, :]
     eps_sq = np.einsum("ij,ij->i", eps, eps)
     maha = eq.mahalanobis_sq(x_r, means, cov)
-    fresh = bool(state.mode[M_FRESH])
-    method = int(state.mode[M_METHOD])
-    mode = int(state.mode[M_MODE])
+    fresh = bool(state.mode[ifc.M_FRESH])
+    method = int(state.mode[ifc.M_METHOD])
+    mode = int(state.mode[ifc.M_MODE])
     p, w_method = reference_weigh(
         method, state.method_params, state.method_state, fresh, p_.dt, maha, eps_sq, s, xd_r
     )
-    target = target_weights(mode, int(state.mode[M_ACTIVE]), w_method)
+    target = target_weights(mode, int(state.mode[ifc.M_ACTIVE]), w_method)
     d_phi = 0.0
     if fresh or not p_.energy_tank:
         w = target
@@ -124,12 +97,12 @@ def reference_tick(
         )
         state.tank[0] -= d_phi
     state.weights[:] = w
-    state.mode[M_FRESH] = 0
+    state.mode[ifc.M_FRESH] = 0
     F_res = eq.resultant_force(w, F_vm)
     # A method's force without a potential (escape's tangent removal), paid from the tank.
     F_rem = np.zeros(3)
     removal = 0.0
-    if mode == MODE_MULTI:
+    if mode == ifc.MODE_MULTI:
         F_rem = reference_removal(method, state.method_state, w, F_vm, J_vm)
         power = float(F_rem @ xd_r)
         if p_.energy_tank and not fresh:
@@ -165,25 +138,25 @@ def reference_tick(
     E_post = red.posture_energy(robot.q, state.q_posture, p_.posture_stiffness)
 
     out.tau[:] = tau
-    out.guide[:, G_PHASE] = s
-    out.guide[:, G_SDOT] = s_dot
-    out.guide[:, G_P] = p
-    out.guide[:, G_W] = w
-    out.guide[:, G_MAHA] = maha
-    out.guide[:, G_DISS] = diss
-    out.guide[:, G_FORCE] = F_vm
-    out.guide[:, G_EPS_SQ] = eps_sq
-    out.vector[V_FRES] = F_res
-    out.vector[V_XDOT] = xd_r
-    out.vector[V_SATURATED] = 1.0 if saturated else 0.0
-    out.vector[V_OMEGA] = omega
-    out.vector[V_REMOVAL] = F_rem
-    out.energy[E_LYAPUNOV] = V
-    out.energy[E_STORAGE] = V + E_ori + E_post
-    out.energy[E_TANK] = float(state.tank[0])
-    out.energy[E_ORIENTATION] = E_ori
-    out.energy[E_POSTURE] = E_post
-    out.energy[E_DISSIPATION] = dissipated
-    out.energy[E_WEIGHTS] = d_phi
-    out.energy[E_KINETIC] = 0.5 * float(qd @ robot.M @ qd)
-    out.energy[E_REMOVAL] = removal
+    out.guide[:, ifc.G_PHASE] = s
+    out.guide[:, ifc.G_SDOT] = s_dot
+    out.guide[:, ifc.G_P] = p
+    out.guide[:, ifc.G_W] = w
+    out.guide[:, ifc.G_MAHA] = maha
+    out.guide[:, ifc.G_DISS] = diss
+    out.guide[:, ifc.G_FORCE] = F_vm
+    out.guide[:, ifc.G_EPS_SQ] = eps_sq
+    out.vector[ifc.V_FRES] = F_res
+    out.vector[ifc.V_XDOT] = xd_r
+    out.vector[ifc.V_SATURATED] = 1.0 if saturated else 0.0
+    out.vector[ifc.V_OMEGA] = omega
+    out.vector[ifc.V_REMOVAL] = F_rem
+    out.energy[ifc.E_LYAPUNOV] = V
+    out.energy[ifc.E_STORAGE] = V + E_ori + E_post
+    out.energy[ifc.E_TANK] = float(state.tank[0])
+    out.energy[ifc.E_ORIENTATION] = E_ori
+    out.energy[ifc.E_POSTURE] = E_post
+    out.energy[ifc.E_DISSIPATION] = dissipated
+    out.energy[ifc.E_WEIGHTS] = d_phi
+    out.energy[ifc.E_KINETIC] = 0.5 * float(qd @ robot.M @ qd)
+    out.energy[ifc.E_REMOVAL] = removal
