@@ -224,8 +224,9 @@ def test_escape_removal_is_paid_from_the_tank_and_stops_when_it_is_empty() -> No
             if t == 29:
                 ctrl.state.tank[0] = tank
             before = float(ctrl.state.tank[0])
-            ctrl.tick(np.zeros(3), np.eye(3), J[:3], J[3:], np.eye(7), np.zeros(7), np.zeros(7),
-                      np.zeros(7), qd, means, jac, cov)  # fmt: skip
+            ctrl.tick(ctrl.robot_state(np.zeros(3), np.eye(3), J[:3], J[3:], np.eye(7),
+                                       np.zeros(7), np.zeros(7), np.zeros(7), qd),
+                      ifc.GuideEval(means, jac, cov))  # fmt: skip
             # The tank's budget of the tick: minus the weight change and the removal's work,
             # plus the dampers' dissipation, capped.
             e = ctrl.outputs.energy

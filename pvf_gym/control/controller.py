@@ -233,7 +233,7 @@ class ParallelGuideController:
         return self.method.compiled
 
     # ---------------------------------------------------------------- the tick
-    def tick(
+    def robot_state(
         self,
         x_r: FloatArray,
         R: FloatArray,
@@ -244,29 +244,26 @@ class ParallelGuideController:
         bias: FloatArray,
         q: FloatArray,
         qd: FloatArray,
-        means: FloatArray,
-        jacobians: FloatArray,
-        covariances: FloatArray,
         minv_jt: FloatArray | None = None,
-    ) -> FloatArray:
-        """Compute the motor torque for the state given, then advance the phases by dt.
-
-        ``means``, ``jacobians`` and ``covariances`` must be the guide evaluation at the
-        current :attr:`phases`; ``minv_jt`` (6, nv) is M⁻¹ [J_p; J_r]ᵀ row by row, solved
-        here with numpy when not given (the env passes MuJoCo's). Returns :attr:`torque`
-        (u − g, clipped; the same array every call).
-        """
+    ) -> RobotState:
+        """The :class:`RobotState` of an arm state for :meth:`tick`, with this controller's
+        torque limits; ``minv_jt`` (6, nv), M⁻¹ [J_p; J_r]ᵀ row by row, is solved here with
+        numpy when not given (the env binds MuJoCo's)."""
         if minv_jt is None:
             minv_jt = np.linalg.solve(M, np.vstack([jacp, jacr]).T).T.copy()
-        robot = RobotState(
-            x_r, R, jacp, jacr, M, gravity, bias, q, qd, self.torque_limits, minv_jt
-        )
+        return RobotState(x_r, R, jacp, jacr, M, gravity, bias, q, qd, self.torque_limits, minv_jt)
+
+    def tick(self, robot: RobotState, guides: GuideEval) -> FloatArray:
+        """Compute the motor torque for the state given, then advance the phases by dt.
+
+        ``guides`` must be the guide evaluation at the current :attr:`phases`. Returns
+        :attr:`torque` (u − g, clipped; the same array every call).
+        """
         if self.method.python is not None:
-            self._call_python_method(x_r, jacp @ qd, means, jacobians, covariances)
-        kernel.tick(
-            self.params, robot, GuideEval(means, jacobians, covariances), self.state,
-            self.outputs, self.workspace,
-        )  # fmt: skip
+            self._call_python_method(
+                robot.x_r, robot.jacp @ robot.qd, guides.means, guides.jac_vm, guides.cov
+            )
+        kernel.tick(self.params, robot, guides, self.state, self.outputs, self.workspace)
         return self.outputs.tau
 
     def _call_python_method(

@@ -41,8 +41,15 @@ from numpy.typing import NDArray
 
 from pvf_gym.control.interface import E_LYAPUNOV, E_STORAGE, E_TANK, G_P, G_PHASE, G_W, V_SATURATED
 from pvf_gym.conventions import OBS_SIZE
-from pvf_gym.envs.observe import O_GOAL_DIST, O_SUCCESS, O_TO_GO, O_TRACKING, observe
-from pvf_gym.envs.physics import simulate_compiled
+from pvf_gym.envs.observe import (
+    O_GOAL_DIST,
+    O_SUCCESS,
+    O_TO_GO,
+    O_TRACKING,
+    ObserveInputs,
+    observe,
+)
+from pvf_gym.envs.physics import PhysicsLoop, simulate_compiled
 from pvf_gym.envs.threads import ThreadChooser
 from pvf_gym.jit import bound_entry_point
 from pvf_gym.scene.mujoco_log import WarningCatcher
@@ -75,15 +82,14 @@ class RewardWeights(NamedTuple):
 class BatchItem(NamedTuple):
     """One copy's compiled-loop and observation arguments for one task, bound once.
 
-    ``loop`` is what :func:`simulate_compiled` takes after ``n_steps`` (empty for a copy
+    ``loop`` is what :func:`simulate_compiled` takes after ``n_steps`` (None for a copy
     whose guides have no compiled form); ``observe_args`` what :func:`observe` takes for
-    episodes of the task (the reference path is the task's), whose entries 0, 4, 15 and 16
-    are the wrist position, the object position, the observation and the measures.
-    ``outputs`` is the copy's controller output tuple (forces, weights, energies).
+    episodes of the task (the reference path is the task's). ``outputs`` is the copy's
+    controller output tuple (forces, weights, energies).
     """
 
-    loop: tuple[Any, ...]
-    observe_args: tuple[Any, ...]
+    loop: PhysicsLoop | None
+    observe_args: ObserveInputs
     outputs: Any
 
 
@@ -179,13 +185,10 @@ def clip_action(i: int, b: StepBuffers) -> None:
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def observe_row(i: int, item: BatchItem, b: StepBuffers) -> None:
     """Observe copy i's current state into its rows: observation, positions, guides, scalars."""
-    v = item.observe_args
-    observe(
-        v[0], v[1], v[2], v[3], v[4], v[5], v[6], v[7], v[8], v[9], v[10], v[11], v[12],
-        v[13], v[14], v[15], v[16],
-    )  # fmt: skip
+    a = item.observe_args
+    observe(a)
     out = item.outputs
-    x, o, ob, m = v[0], v[4], v[15], v[16]
+    x, o, ob, m = a.x, a.obj, a.obs, a.out
     for r in range(ob.shape[0]):
         b.obs[i, r] = ob[r]
     for r in range(3):
@@ -260,13 +263,11 @@ def step_batch(items: Any, lo: int, hi: int, n_steps: int, b: StepBuffers) -> in
         if not b.active[i]:
             continue
         item = items[i]
-        mj, io, packed, params, robot, guides, state, out, work = item.loop
+        loop = item.loop
         clip_action(i, b)
         for r in range(3):
-            io.force[r] = b.force[i, r]
-        new, touched, total = simulate_compiled(
-            n_steps, mj, io, packed, params, robot, guides, state, out, work
-        )
+            loop.io.force[r] = b.force[i, r]
+        new, touched, total = simulate_compiled(n_steps, loop)
         after_physics(i, item, new, touched, total, b)
         if b.error[i]:
             errors += 1

@@ -29,8 +29,8 @@ from pvf_gym.envs.config import (
     signature_parameters,
 )
 from pvf_gym.envs.core import R_TOTAL, BatchItem, RewardWeights, StepCore
-from pvf_gym.envs.observe import O_TRACKING
-from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_python
+from pvf_gym.envs.observe import O_TRACKING, ObserveInputs
+from pvf_gym.envs.physics import LoopArrays, MujocoHandles, PhysicsLoop, simulate_python
 from pvf_gym.envs.reference import ReferencePath
 from pvf_gym.envs.reset_options import check_qvel, reach_hint, unreachable_message
 from pvf_gym.envs.snapshot import copy_state
@@ -479,8 +479,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         the step core (:mod:`pvf_gym.envs.core`) of this env or of a vector env over it
         steps the env through them.
         """
-        return BatchItem(tuple(self._loop_args), tuple(self._observe_args[task]),
-                         self.controller.outputs)  # fmt: skip
+        return BatchItem(self._loop_args, self._observe_args[task], self.controller.outputs)
 
     def episode_start(self) -> tuple[str, FloatArray, bool, int]:
         """The episode the last reset began: task, goal, contact at the start, warning count."""
@@ -522,7 +521,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         return counter_text(w.number, w.lastinfo)
 
     # ------------------------------------------------------------------ physics
-    def _compiled_loop_args(self) -> tuple[Any, ...]:
+    def _compiled_loop_args(self) -> PhysicsLoop | None:
         """Everything :func:`simulate_compiled` takes after ``n_steps``, bound once.
 
         The arrays are views into mjData and the controller's buffers, valid for the env's
@@ -530,7 +529,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         """
         scene, data, fn = self.scene, self.scene.data, mujoco_functions()
         if self._compiled_guides is None:
-            return ()
+            return None
         mj = MujocoHandles(
             scene.model._address, data._address, fn.step1, fn.step2, fn.full_m, fn.jac_site,
             fn.solve_m, scene.wrist_site_id, scene.contact_sensor_adr,
@@ -540,7 +539,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             self._contact_state, scene.warning_numbers,
         )  # fmt: skip
         c = self.controller
-        return (
+        return PhysicsLoop(
             mj, io, self._compiled_guides, c.params, self._robot, self._guide_eval, c.state,
             c.outputs, c.workspace,
         )  # fmt: skip
@@ -553,11 +552,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         scene.solve_mass(self._minv_jt[:3], self._jacp)
         scene.solve_mass(self._minv_jt[3:], self._jacr)
         self.guides.evaluate_into(self.controller.phases, self._means, self._jac_vm, self._cov)
-        r = self._robot
-        self.controller.tick(
-            r.x_r, r.R, r.jacp, r.jacr, r.M, r.gravity, r.bias, r.q, r.qd,
-            self._means, self._jac_vm, self._cov, r.minv_jt,
-        )  # fmt: skip
+        self.controller.tick(self._robot, self._guide_eval)
 
     def _nearest_phases(self, x: FloatArray) -> FloatArray:
         """For each guide, the sampled phase whose cart position is nearest the wrist."""
@@ -565,14 +560,14 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         return np.array([grid[int(np.argmin(np.linalg.norm(r - x, axis=1)))] for r in self._rails])
 
     # ------------------------------------------------------------------ outputs
-    def _bind_observe_args(self, task: str) -> tuple[Any, ...]:
+    def _bind_observe_args(self, task: str) -> ObserveInputs:
         """The arguments of :func:`observe` for episodes of ``task``, bound once."""
         c, scene, lim = self.controller, self.scene, self._config.limits
-        return (
+        return ObserveInputs(
             scene.data.site_xpos[scene.wrist_site_id], c.wrist_velocity, self._goal,
             c.assistance_force, scene.data.site_xpos[scene.object_site_id], self._place,
             1.0 / self.max_force, OBS_BOUNDS, lim.success_tolerance, lim.success_speed,
-            *self._references[task].arrays, self._obs32, self._measures,
+            self._references[task].arrays, self._obs32, self._measures,
         )  # fmt: skip
 
     @property

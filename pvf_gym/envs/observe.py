@@ -7,6 +7,8 @@ they follow; this kernel does them in one pass over preallocated arrays.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 
@@ -18,7 +20,7 @@ from pvf_gym.conventions import (
     OBS_VELOCITY,
     OBS_WRIST,
 )
-from pvf_gym.envs.reference import closest_on_path
+from pvf_gym.envs.reference import PathArrays, closest_on_path
 
 # Layout of the ``out`` vector of observe().
 O_TRACKING, O_TO_GO, O_SUCCESS, O_GOAL_DIST = range(4)
@@ -28,33 +30,45 @@ _X, _V, _G = OBS_WRIST.start, OBS_VELOCITY.start, OBS_GOAL.start
 _TG, _F = OBS_TO_GOAL.start, OBS_FORCE.start
 
 
+class ObserveInputs(NamedTuple):
+    """Everything :func:`observe` reads and writes for one copy and task, bound once.
+
+    Views into ``mjData`` and the controller's outputs: ``x`` the wrist position, ``v`` its
+    velocity, ``f_res`` the assistance force, ``obj`` the object's position; the task's
+    ``goal`` and ``place`` (3,); ``inv_max_force`` 1 / ``max_force``; ``bounds`` (15,) the
+    observation's bounds; the success test's ``success_tolerance`` (m) and
+    ``success_speed`` (m/s); the task's reference ``path``; the outputs ``obs`` (15,) float32
+    and ``out`` (4,) (see ``O_*``).
+    """
+
+    x: np.ndarray
+    v: np.ndarray
+    goal: np.ndarray
+    f_res: np.ndarray
+    obj: np.ndarray
+    place: np.ndarray
+    inv_max_force: float
+    bounds: np.ndarray
+    success_tolerance: float
+    success_speed: float
+    path: PathArrays
+    obs: np.ndarray
+    out: np.ndarray
+
+
 @njit(cache=True)
-def observe(
-    x: np.ndarray,
-    v: np.ndarray,
-    goal: np.ndarray,
-    f_res: np.ndarray,
-    obj: np.ndarray,
-    place: np.ndarray,
-    inv_max_force: float,
-    bounds: np.ndarray,
-    success_tolerance: float,
-    success_speed: float,
-    path_start: np.ndarray,
-    path_seg: np.ndarray,
-    path_seg_len_sq: np.ndarray,
-    path_seg_len: np.ndarray,
-    path_to_go_after: np.ndarray,
-    obs: np.ndarray,
-    out: np.ndarray,
-) -> None:
-    """Fill ``obs`` (15,) float32 and ``out`` [tracking error, path to go, success, goal distance].
+def observe(a: ObserveInputs) -> None:
+    """Fill ``a.obs`` (15,) float32 and ``a.out`` [tracking error, path to go, success, goal
+    distance].
 
     The observation layout is the one documented in the env; every entry is clipped to
     ``bounds``. Success: object within ``success_tolerance`` of ``place`` and wrist
     slower than ``success_speed``. Tracking error and path to go are those of
     :meth:`~pvf_gym.envs.reference.ReferencePath.closest`.
     """
+    x, v, goal, f_res, obj, place = a.x, a.v, a.goal, a.f_res, a.obj, a.place
+    inv_max_force, bounds, obs, out, path = a.inv_max_force, a.bounds, a.obs, a.out, a.path
+    success_tolerance, success_speed = a.success_tolerance, a.success_speed
     for r in range(3):
         obs[_X + r] = x[r]
         obs[_V + r] = v[r]
@@ -65,7 +79,7 @@ def observe(
         obs[r] = min(max(obs[r], -bounds[r]), bounds[r])
 
     dist, to_go = closest_on_path(
-        x, path_start, path_seg, path_seg_len_sq, path_seg_len, path_to_go_after
+        x, path.start, path.seg, path.seg_len_sq, path.seg_len, path.to_go_after
     )
     out[O_TRACKING] = dist
     out[O_TO_GO] = to_go

@@ -71,24 +71,33 @@ class LoopArrays(NamedTuple):
     warnings: NDArray[np.int32]
 
 
+class PhysicsLoop(NamedTuple):
+    """Everything :func:`simulate_compiled` reads and writes for one env, bound once.
+
+    MuJoCo's handles and the loop's arrays, the guides' packed arrays, and the controller
+    tick's named tuples (:mod:`pvf_gym.control.interface`) with its workspace.
+    """
+
+    mj: MujocoHandles
+    io: LoopArrays
+    packed: CompiledGuides
+    params: TickParams
+    robot: RobotState
+    guides: GuideEval
+    state: ControllerState
+    out: TickOutputs
+    work: np.ndarray
+
+
 @njit(cache=True, error_model="numpy")
-def simulate_compiled(
-    n_steps: int,
-    mj: MujocoHandles,
-    io: LoopArrays,
-    packed: CompiledGuides,
-    params: TickParams,
-    robot: RobotState,
-    guides: GuideEval,
-    state: ControllerState,
-    out: TickOutputs,
-    work: np.ndarray,
-) -> tuple[int, bool, int]:
+def simulate_compiled(n_steps: int, loop: PhysicsLoop) -> tuple[int, bool, int]:
     """Run ``n_steps`` physics steps; returns (new collision events, any contact, warnings).
 
     The warnings are the sum of MuJoCo's counters after the steps, so the caller can see
     whether MuJoCo flagged (and reset) a bad state during the loop.
     """
+    mj, io, packed, params = loop.mj, loop.io, loop.packed, loop.params
+    robot, guides, state, out, work = loop.robot, loop.guides, loop.state, loop.out, loop.work
     m, d = mj.model, mj.data
     new_events = 0
     collided = io.contact[0] > 0
@@ -119,11 +128,7 @@ def simulate_compiled(
         native.call_ppppi(mj.solve_m, (m, d, x, robot.jacp.ctypes.data, 3))
         native.call_ppppi(mj.solve_m, (m, d, x + 3 * 8 * robot.minv_jt.shape[1],
                                        robot.jacr.ctypes.data, 3))  # fmt: skip
-        evaluate_compiled(
-            packed.kind, packed.spline_intervals, packed.spline_breaks, packed.spline_coeffs,
-            packed.spline_var, packed.gmr_counts, packed.gmr_params,
-            state.phases, guides.means, guides.jac_vm, guides.cov,
-        )  # fmt: skip
+        evaluate_compiled(packed, state.phases, guides.means, guides.jac_vm, guides.cov)
         kernel.tick(params, robot, guides, state, out, work)
     total_warnings = 0
     for w in io.warnings:

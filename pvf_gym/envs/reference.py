@@ -7,11 +7,28 @@ at construction — and never against the moving carts, which exist only in some
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 from numba import njit
 from numpy.typing import NDArray
 
 FloatArray = NDArray[np.float64]
+
+
+class PathArrays(NamedTuple):
+    """A path's packed arrays, as :func:`closest_on_path` and the observation kernel read them.
+
+    ``start`` (M-1, 3) segment starts, ``seg`` (M-1, 3) segment vectors, ``seg_len_sq`` and
+    ``seg_len`` (M-1,) their squared lengths and lengths, ``to_go_after`` (M-1,) the arc
+    length from each segment's end to the path's end.
+    """
+
+    start: FloatArray
+    seg: FloatArray
+    seg_len_sq: FloatArray
+    seg_len: FloatArray
+    to_go_after: FloatArray
 
 
 class ReferencePath:
@@ -32,9 +49,9 @@ class ReferencePath:
         self.length = float(seg_len.sum())
 
     @property
-    def arrays(self) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray, FloatArray]:
+    def arrays(self) -> PathArrays:
         """Segment starts, vectors, squared lengths, lengths and arc length after each end."""
-        return self._start, self._seg, self._seg_len_sq, self._seg_len, self._to_go_after
+        return PathArrays(self._start, self._seg, self._seg_len_sq, self._seg_len, self._to_go_after)
 
     def closest(self, x: FloatArray) -> tuple[float, float]:
         """Return (distance from x to the path, arc length from the closest point to the end)."""

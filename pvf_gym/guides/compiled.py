@@ -62,22 +62,16 @@ def compile_guides(guides: GuideSet) -> CompiledGuides | None:
 
 @njit(cache=True, nogil=True)
 def evaluate_compiled(
-    kind: int,
-    spline_intervals: NDArray[np.int64],
-    spline_breaks: NDArray[np.float64],
-    spline_coeffs: NDArray[np.float64],
-    spline_var: NDArray[np.float64],
-    gmr_counts: NDArray[np.int64],
-    gmr_params: NDArray[np.float64],
+    packed: CompiledGuides,
     phases: NDArray[np.float64],
     means: NDArray[np.float64],
     jacobians: NDArray[np.float64],
     covariances: NDArray[np.float64],
 ) -> int:
     """Evaluate guide i at ``phases[i]`` into the outputs; -1, or the first bad guide index."""
-    if kind == KIND_SPLINE:
+    if packed.kind == KIND_SPLINE:
         return _spline_kernel(
-            phases, spline_intervals, spline_breaks, spline_coeffs, spline_var,
-            means, jacobians, covariances,
+            phases, packed.spline_intervals, packed.spline_breaks, packed.spline_coeffs,
+            packed.spline_var, means, jacobians, covariances,
         )  # fmt: skip
-    return gmr_kernel(phases, gmr_counts, gmr_params, means, jacobians, covariances)
+    return gmr_kernel(phases, packed.gmr_counts, packed.gmr_params, means, jacobians, covariances)
