@@ -15,11 +15,16 @@ original. A fresh env has its own such bindings, so only values are copied, in p
   assistance method (``MODULE:FACTORY``) keeps its state in itself, so it is deep-copied;
 * the step core's episode state (:meth:`~pvf_gym.envs.core.StepCore.copy_from`: counters,
   the last observation and step results, the task);
-* every numpy array and every plain value (bool, int, float, str) the env holds itself
-  (measures, goal, contact state, the reset flag), and its random generator.
+* the env's own episode state, by name (:data:`ENV_ARRAYS`, :data:`ENV_VALUES`): the last
+  tick's Jacobians, inertia and guide evaluation (the next physics step applies the force
+  through that Jacobian before it recomputes it), the held force, the measures, the goal,
+  the contact state, the task and the reset flag, and its random generator.
 
-Generic over the env's attributes on purpose: state a later change adds to the env as an
-array or a plain value is carried without a change here.
+Named rather than every attribute found, so that what a copy carries can be read here, and
+an attribute that only looks like state (a constant array, a view of another owner's
+buffer) is not copied by accident. An episode-state attribute added to the env belongs in
+these lists; ``tests/test_env_conventions.py`` checks that a copy continues exactly as the
+original.
 """
 
 from __future__ import annotations
@@ -34,7 +39,13 @@ import numpy as np
 if TYPE_CHECKING:
     from pvf_gym.envs.cupboard import CupboardEnv
 
-_PLAIN = (bool, int, float, str)
+ENV_ARRAYS = (
+    "_jacp", "_jacr", "_M", "_minv_jt", "_means", "_jac_vm", "_cov", "_force", "_obs32",
+    "_measures", "_goal", "_place", "_contact_state",
+)  # fmt: skip
+"""The env's arrays an episode changes, copied in place (the compiled loop holds views)."""
+ENV_VALUES = ("_current_task", "_needs_reset", "_np_random_seed")
+"""The env's plain values an episode changes."""
 
 
 def copy_state(src: CupboardEnv, dst: CupboardEnv, memo: dict[int, Any] | None = None) -> None:
@@ -48,11 +59,8 @@ def copy_state(src: CupboardEnv, dst: CupboardEnv, memo: dict[int, Any] | None =
     dst.core.copy_from(src.core)
     if a.method.python is not None:
         b.method = dataclasses.replace(b.method, python=copy.deepcopy(a.method.python, memo))
-    own = dst.__dict__
-    for key, value in src.__dict__.items():
-        if isinstance(value, np.ndarray) and key in own and own[key].shape == value.shape:
-            np.copyto(own[key], value)
-        elif isinstance(value, _PLAIN):
-            own[key] = value
-        elif isinstance(value, np.random.Generator):
-            own[key] = copy.deepcopy(value, memo)
+    for name in ENV_ARRAYS:
+        np.copyto(getattr(dst, name), getattr(src, name))
+    for name in ENV_VALUES:
+        setattr(dst, name, getattr(src, name))
+    dst._np_random = copy.deepcopy(src._np_random, memo)
