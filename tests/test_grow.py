@@ -37,7 +37,7 @@ def grown(
     """The shipped demos added one call at a time, with the default settings."""
     library, reports = grow_library(shuffled[0][:1], seed=0)
     for j, demo in enumerate(shuffled[0][1:], start=1):
-        library, (report,) = library.add_demos([demo], seed=0)
+        library, (report,) = grow_library([demo], library, seed=0)
         reports.append(dataclasses.replace(report, index=j))
     return library, reports
 
@@ -103,7 +103,7 @@ def test_a_demo_of_a_new_path_creates_a_third_guide(
 ) -> None:
     library, _ = grown
     demo = new_path(shipped.trajectories[0][0])
-    bigger, (report,) = library.add_demos([demo])
+    bigger, (report,) = grow_library([demo], library)
     assert report.action == "created" and report.guide == "guide_2"
     assert max(report.relative_likelihoods.values()) < 1e-6
     assert len(bigger) == 3 and len(library) == 2  # the old library is unchanged
@@ -111,7 +111,7 @@ def test_a_demo_of_a_new_path_creates_a_third_guide(
     assert_same_library(kept, library)
     end, _, _ = bigger.evaluate(np.ones(3))
     assert np.linalg.norm(end[2] - demo[-1]) < 0.01
-    named, (report,) = library.add_demos([demo], new_names=["side"])
+    named, (report,) = grow_library([demo], library, new_names=["side"])
     assert named.names == ["guide_0", "guide_1", "side"] and report.guide == "side"
     assert "created guide 'side'" in report.describe()
 
@@ -135,7 +135,7 @@ def test_deterministic_for_a_seed_in_one_call_or_one_at_a_time(shipped: DemoSet)
     assert [r.as_json() for r in ra] == [r.as_json() for r in rb]
     c, _ = grow_library(demos[:2], seed=3, **FAST)
     for d in demos[2:]:
-        c, _ = c.add_demos([d], seed=3, **FAST)
+        c, _ = grow_library([d], c, seed=3, **FAST)
     assert_same_library(a, c)
     assert len(a) == 2 and [len(t) for t in a.training] == [3, 3]
 
@@ -146,8 +146,8 @@ def test_grown_library_round_trips_and_keeps_growing(shipped: DemoSet, tmp_path:
     back = GuideLibrary.load(lib.save(tmp_path / "grown.npz"))
     assert_same_library(lib, back)
     assert back.metadata["growth"] == json.loads(json.dumps(lib.metadata["growth"]))
-    direct, _ = lib.add_demos(demos[4:], **FAST)
-    reloaded, _ = back.add_demos(demos[4:], **FAST)
+    direct, _ = grow_library(demos[4:], lib, **FAST)
+    reloaded, _ = grow_library(demos[4:], back, **FAST)
     assert_same_library(direct, reloaded)
     assert len(reloaded.metadata["growth"]["events"]) == 6
 
@@ -159,7 +159,7 @@ def test_batch_library_is_replayed_then_updated(shipped: DemoSet) -> None:
     assert shipped.tasks[3] == "upper"
     rels = relative_likelihoods(demo, batch)
     assert rels["upper"] > 0.3 > 1e-6 > rels["lower"]
-    grown, (report,) = batch.add_demos([demo], seed=1)
+    grown, (report,) = grow_library([demo], batch, seed=1)
     assert report.action == "updated" and report.guide == "upper"
     assert report.n_demos == 11 and report.k_rule.startswith("kept")
     upper = grown.training[0]
@@ -167,7 +167,7 @@ def test_batch_library_is_replayed_then_updated(shipped: DemoSet) -> None:
     assert grown.gmms[0].n_components == batch.gmms[0].n_components
     assert grown.training[1] == ()
     assert grown.gmms[1].means.tobytes() == batch.gmms[1].means.tobytes()
-    again, _ = batch.add_demos([demo], seed=1)
+    again, _ = grow_library([demo], batch, seed=1)
     assert_same_library(grown, again)
     mu_old, _, _ = batch.evaluate(np.full(2, 0.5))
     mu_new, _, _ = grown.evaluate(np.full(2, 0.5))
@@ -183,15 +183,15 @@ def test_input_errors(shipped: DemoSet) -> None:
     with pytest.raises(ValueError, match="no demonstrations"):
         grow_library([])
     with pytest.raises(ValueError, match="demo 1 has 9 samples"):
-        lib.add_demos([demos[0], demos[1][:9]])
+        grow_library([demos[0], demos[1][:9]], lib)
     with pytest.raises(ValueError, match="already guides"):
-        lib.add_demos(demos[2:3], new_names=["guide_0"])
+        grow_library(demos[2:3], lib, new_names=["guide_0"])
     with pytest.raises(ValueError, match="distinct"):
         grow_library(demos, new_names=["a", "a"])
     with pytest.raises(ValueError, match="n_components"):
         grow_library(demos, n_components=0)
     with pytest.raises(ValueError, match="keeps its own floor"):
-        lib.add_demos(demos[2:3], phase_var_floor=1e-3)
+        grow_library(demos[2:3], lib, phase_var_floor=1e-3)
     with pytest.raises(ValueError, match="repeatability"):
         grow_library(demos, repeatability=-1.0)
 

@@ -3,7 +3,7 @@
 * :class:`SplineGuides`: hand-placed via-points, the default until learned guides ship.
 * :class:`GuideLibrary`: one :class:`GMM` per task, evaluated by GMR, learned from
   demonstrations with :func:`learn_library`.
-* :func:`grow_library` / :meth:`GuideLibrary.add_demos`: a library that grows demo by demo
+* :func:`grow_library`: a library that grows demo by demo
   (a new guide or an update of the most likely one).
 * :func:`load_guides`: open either kind of file (``.json`` or ``.npz``).
 * Demo IO: :func:`save_demos`, :func:`load_demos`, :func:`load_csv_folder`,

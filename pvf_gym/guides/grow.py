@@ -10,14 +10,14 @@ code weighted guides by ``exp(-150 d)``; here only the library changes, not the 
 For each new demo, in order:
 
 1. **Its own model.** The demo is phase-parameterised by its arc length
-   (:func:`pvf_gym.guides.learn.reference_phase`), subsampled evenly in that phase
+   (:func:`pvf_gym.guides.fitting.reference_phase`), subsampled evenly in that phase
    (``fit_samples_per_demo``, 100) and a temporary GMM over (s, x, y, z) is fitted to it
-   with the batch pipeline's EM (:func:`pvf_gym.guides.learn.fit_gmm`, phase-bin
-   initialisation, K = :data:`~pvf_gym.guides.learn.DEFAULT_K` as for a singleton
+   with the batch pipeline's EM (:func:`pvf_gym.guides.fitting.fit_gmm`, phase-bin
+   initialisation, K = :data:`~pvf_gym.guides.fitting.DEFAULT_K` as for a singleton
    cluster, or ``n_components``).
 2. **Relative likelihoods.** For each existing guide i the demo is aligned by DTW to the
    guide's prediction (its GMR mean at :data:`REFERENCE_SAMPLES` phases), which gives
-   each sample a phase s_j in guide i's frame (:func:`pvf_gym.guides.learn.dtw_phase`).
+   each sample a phase s_j in guide i's frame (:func:`pvf_gym.guides.fitting.dtw_phase`).
    The likelihood of a model is the **mean per-sample log density of the positions under
    the model's GMR tube**, ``mean_j log N(x_j; mu(s_j), Sigma(s_j) + r^2 I)``, on the same
    samples for every model (those of step 1) at the phases that model gives them: the
@@ -48,7 +48,7 @@ shelf's guide they score below 1e-16 (2 cm gave 0.37 and 1e-24: too close to 0.3
 enters the decision; guides store their fitted tubes.
 
 **K of a refitted guide.** The batch rule: the smallest K in
-:data:`~pvf_gym.guides.learn.K_CANDIDATES` whose leave-one-demo-out RMSE (at most
+:data:`~pvf_gym.guides.fitting.K_CANDIDATES` whose leave-one-demo-out RMSE (at most
 ``max_loo_folds`` held-out demos, spread evenly) is within ``k_tolerance`` of the best,
 capped at one component per 20 samples; a single demo gets ``DEFAULT_K``. It is re-chosen
 whenever a guide's demo count reaches a power of two (2, 4, 8, 16, ...) and kept in
@@ -87,8 +87,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from pvf_gym.guides.demos import demos_sha256, validate_demos
-from pvf_gym.guides.gmr import GMM, PHASE_VAR_FLOOR, floor_phase_variance, gmr_reference
-from pvf_gym.guides.learn import (
+from pvf_gym.guides.fitting import (
     DEFAULT_K,
     K_CANDIDATES,
     dtw_phase,
@@ -96,6 +95,7 @@ from pvf_gym.guides.learn import (
     phase_subsample,
     reference_phase,
 )
+from pvf_gym.guides.gmr import GMM, PHASE_VAR_FLOOR, floor_phase_variance, gmr_reference
 from pvf_gym.guides.library import GuideLibrary, TrainingDemo
 
 FloatArray = NDArray[np.float64]
@@ -285,7 +285,7 @@ def grow_library(
         max_loo_folds,
         phase_var_floor,
     )
-    arrays = validate_demos(list(demos), "add_demos")
+    arrays = validate_demos(list(demos), "grow_library")
     names_left = _check_new_names(new_names, library)
     guides: list[_Guide] = []
     if library is not None:

@@ -14,7 +14,7 @@ from its description:
   ``created`` (UTC time, package versions) and ``diagnostics``; grown libraries add
   ``growth`` (see :mod:`pvf_gym.guides.grow`).
 
-Optional training data (added with :meth:`GuideLibrary.add_demos`, still format version 1:
+Optional training data (added with :func:`pvf_gym.guides.grow.grow_library`, still format version 1:
 readers that predate it ignore arrays they do not know, and files without it load as
 before). What a guide was fitted to, so that a new demonstration can refit it:
 
@@ -41,7 +41,7 @@ import zipfile
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -50,9 +50,6 @@ from pvf_gym.files import atomic_write
 from pvf_gym.guides.base import GuideSet, PackedGuideSet
 from pvf_gym.guides.gmr import GMM, PHASE_VAR_FLOOR, PackedGMR, gmr_kernel, gmr_reference
 from pvf_gym.guides.spline import SplineGuides, _check_names
-
-if TYPE_CHECKING:
-    from pvf_gym.guides.grow import DemoReport
 
 FloatArray = NDArray[np.float64]
 
@@ -114,7 +111,7 @@ class GuideLibrary(PackedGuideSet):
             :func:`pvf_gym.guides.gmr.floor_phase_variance`. 0 disables it.
         training: per guide, the demos it was fitted to (empty when unknown, e.g. a
             library from ``learn_library``); None means unknown for every guide. Only
-            :meth:`add_demos` reads it.
+            :func:`~pvf_gym.guides.grow.grow_library` reads it.
     """
 
     def __init__(
@@ -160,25 +157,6 @@ class GuideLibrary(PackedGuideSet):
         return GuideLibrary(self.gmms, list(names), meta, self.phase_var_floor, self.training)
 
     renamed = with_names
-
-    def add_demos(
-        self,
-        demos: Sequence[FloatArray],
-        merge_threshold: float = 0.3,
-        seed: int = 0,
-        **options: Any,
-    ) -> tuple[GuideLibrary, list[DemoReport]]:
-        """Grow the library: each demo updates its most likely guide or creates a new one.
-
-        A new library is returned (this one is left as it was) together with one
-        :class:`pvf_gym.guides.grow.DemoReport` per demo, in order. ``merge_threshold``
-        in [0, 1]: 0 merges everything, 1 never merges. Deterministic for ``seed``.
-        ``options`` are those of :func:`pvf_gym.guides.grow.grow_library` (``new_names``,
-        ``n_components``, ``repeatability``, ...), which documents the method.
-        """
-        from pvf_gym.guides.grow import grow_library
-
-        return grow_library(demos, self, merge_threshold, seed, **options)
 
     def _kernel(
         self, phases: FloatArray, means: FloatArray, jacobians: FloatArray, covariances: FloatArray
