@@ -1,0 +1,242 @@
+"""The configuration of a training run: :class:`TrainConfig`, its defaults and records.
+
+What decides a run (algorithm, env kwargs, modes and a person's limits, network,
+hyperparameters, pre-training, evaluation), written to ``run.json`` and ``model.json``
+(:mod:`agents.training` runs it, :mod:`agents.training_eval` evaluates it), with the
+library versions and the env's facts the record holds.
+"""
+
+
+import shlex
+import sys
+from dataclasses import dataclass, field
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+
+import pvf_gym
+from agents.limits import (
+    DEFAULT_ARM_DAMPING_NS_PER_M,
+    DEFAULT_DELAY_S,
+    DEFAULT_FORCE_LIMIT_N,
+    DEFAULT_FORCE_RATE_N_PER_S,
+    Limits,
+)
+from agents.pretrain import PretrainConfig
+from pvf_gym.control import ASSISTANCE_MODES
+
+ALGOS = ("ppo", "sac")
+RUN_FILE = "run.json"
+CKPT_PREFIX = "ckpt"
+EVAL_SEED_BASE = 10_000
+"""Final-evaluation episodes use seeds EVAL_SEED_BASE + i: never the training seeds."""
+
+DEFAULT_HPARAMS: dict[str, dict[str, Any]] = {
+    # n_steps is per env: 2 envs x 1024 = 2048 transitions per update.
+    "ppo": {
+        "n_steps": 1024,
+        "batch_size": 256,
+        "n_epochs": 10,
+        "learning_rate": 3e-4,
+        "gamma": 0.99,
+        "gae_lambda": 0.95,
+        "clip_range": 0.2,
+        "ent_coef": 0.0,
+    },
+    # One gradient step per vector step (i.e. per n_envs transitions) keeps SAC within
+    # the time box on one core; small nets for the same reason.
+    "sac": {
+        "learning_rate": 1e-3,
+        "buffer_size": 300_000,
+        "learning_starts": 2_000,
+        "batch_size": 256,
+        "tau": 0.01,
+        "gamma": 0.98,
+        "train_freq": 1,
+        "gradient_steps": 1,
+    },
+}
+DEFAULT_NET = {"ppo": [64, 64], "sac": [128, 128]}
+
+
+@dataclass
+class TrainConfig:
+    """Everything that decides a training run; recorded in ``run.json`` and ``model.json``."""
+
+    algo: str
+    assistance: str = "multi"
+    timesteps: int = 500_000
+    seed: int = 0
+    out: str = "runs/train"
+    n_envs: int = 2
+    vec_env: str = "subproc"
+    normalize: bool = True
+    env_kwargs: dict[str, Any] = field(default_factory=dict)
+    max_episode_steps: int = pvf_gym.MAX_EPISODE_STEPS
+    net_arch: list[int] = field(default_factory=list)
+    hparams: dict[str, Any] = field(default_factory=dict)
+    checkpoint_freq: int = 50_000
+    eval_freq: int = 25_000
+    eval_episodes: int = 10
+    final_eval_episodes: int = 20
+    final_eval_modes: list[str] = field(default_factory=lambda: list(ASSISTANCE_MODES))
+    progress_bar: bool = True
+    modes: list[str] = field(default_factory=list)
+    """Modes drawn per episode (and the task too) under a person's limits; [] = legacy."""
+    force_limit_n: float = DEFAULT_FORCE_LIMIT_N
+    delay_s: float = DEFAULT_DELAY_S
+    force_rate_n_per_s: float = DEFAULT_FORCE_RATE_N_PER_S
+    mode_weights: list[float] = field(default_factory=list)
+    """Relative frequency of each of ``modes``; [] = uniform."""
+    curve_episodes: int = 4
+    """Episodes per task and mode at each learning-curve point (``eval_freq``)."""
+    arm_damping_ns_per_m: float = DEFAULT_ARM_DAMPING_NS_PER_M
+    pretrain_episodes: int = 0
+    """Behaviour cloning of the route teacher first (:mod:`agents.pretrain`); 0 = none."""
+    dagger_rounds: int = 2
+    pretrain_noise: float = 0.1
+    explore_std: float = 0.1
+    """The exploration noise the fine-tuning starts from, after pretraining (action units)."""
+    critic_warmup_steps: int = 0
+    """Timesteps at the start during which only the critic learns (the actor is frozen)."""
+    bc_weight: float = 0.0
+    """λ of the imitation term kept in the actor's loss (:class:`~agents.pretrain.AnchoredOptimizer`)."""
+
+    def __post_init__(self) -> None:
+        if self.algo not in ALGOS:
+            raise ValueError(f"unknown algo {self.algo!r}; valid: {ALGOS}")
+        if self.assistance not in ASSISTANCE_MODES:
+            raise ValueError(f"unknown assistance {self.assistance!r}; valid: {ASSISTANCE_MODES}")
+        if self.vec_env not in ("subproc", "dummy", "native"):
+            raise ValueError(f"unknown vec_env {self.vec_env!r}; valid: subproc, dummy, native")
+        bad = [m for m in self.final_eval_modes + self.modes if m not in ASSISTANCE_MODES]
+        if bad:
+            raise ValueError(f"unknown modes {bad}; valid: {ASSISTANCE_MODES}")
+        if self.modes:
+            self.limits()  # validates the limits
+        if self.pretrain_episodes < 0 or self.dagger_rounds < 0:
+            raise ValueError(
+                f"pretrain_episodes={self.pretrain_episodes} and dagger_rounds="
+                f"{self.dagger_rounds} must be >= 0"
+            )
+        if self.pretrain_episodes and not self.modes:
+            raise ValueError("pretraining needs --modes (the teacher acts under the limits)")
+        if self.pretrain_episodes:
+            self.pretrain_config()  # validates it
+        if self.bc_weight and not self.pretrain_episodes:
+            raise ValueError("--bc-weight needs --pretrain-episodes (the data it imitates)")
+        if not self.bc_weight >= 0:
+            raise ValueError(f"bc_weight={self.bc_weight!r} must be >= 0")
+        if self.critic_warmup_steps < 0:
+            raise ValueError(f"critic_warmup_steps={self.critic_warmup_steps} must be >= 0")
+        if self.mode_weights and len(self.mode_weights) != len(self.modes):
+            raise ValueError(f"mode_weights {self.mode_weights} must have one weight per mode")
+        for name in ("timesteps", "n_envs", "max_episode_steps", "checkpoint_freq", "eval_freq"):
+            if int(getattr(self, name)) <= 0:
+                raise ValueError(f"{name}={getattr(self, name)!r} must be > 0")
+        if not self.net_arch:
+            self.net_arch = list(DEFAULT_NET[self.algo])
+        self.hparams = {**DEFAULT_HPARAMS[self.algo], **self.hparams}
+
+    def limits(self) -> Limits | None:
+        """The person's limits of a ``--modes`` run, or None for a legacy one-mode run."""
+        if not self.modes:
+            return None
+        return Limits(
+            self.force_limit_n, self.delay_s, self.force_rate_n_per_s, self.arm_damping_ns_per_m
+        )
+
+    def pretrain_config(self) -> PretrainConfig:
+        """The imitation this run starts with (valid only with ``pretrain_episodes`` > 0)."""
+        return PretrainConfig(
+            self.pretrain_episodes, self.dagger_rounds, self.pretrain_noise,
+            explore_std=self.explore_std,
+        )  # fmt: skip
+
+    def command(self) -> str:
+        """The ``pvf train`` command line that reproduces this run, every option explicit."""
+        mode_args = (
+            ["--modes", ",".join(self.modes), "--force-limit", f"{self.force_limit_n:g}",
+             "--delay", f"{self.delay_s:g}", "--force-rate", f"{self.force_rate_n_per_s:g}",
+             "--arm-damping", f"{self.arm_damping_ns_per_m:g}",
+             "--curve-episodes", str(self.curve_episodes)]
+            + (["--mode-weights", ",".join(f"{w:g}" for w in self.mode_weights)]
+               if self.mode_weights else [])
+            if self.modes
+            else ["--assistance", self.assistance]
+        )  # fmt: skip
+        args = [
+            "pvf", "train", "--algo", self.algo, *mode_args,
+            "--timesteps", str(self.timesteps), "--seed", str(self.seed), "--out", self.out,
+            "--n-envs", str(self.n_envs), "--vec-env", self.vec_env,
+            "--normalize" if self.normalize else "--no-normalize",
+            "--max-episode-steps", str(self.max_episode_steps),
+            "--net-arch", ",".join(str(n) for n in self.net_arch),
+            "--checkpoint-freq", str(self.checkpoint_freq), "--eval-freq", str(self.eval_freq),
+            "--eval-episodes", str(self.eval_episodes),
+            "--final-eval-episodes", str(self.final_eval_episodes),
+            "--final-eval-modes", ",".join(self.final_eval_modes),
+        ]  # fmt: skip
+        if self.pretrain_episodes:
+            args += [
+                "--pretrain-episodes", str(self.pretrain_episodes),
+                "--dagger-rounds", str(self.dagger_rounds),
+                "--pretrain-noise", f"{self.pretrain_noise:g}",
+                "--explore-std", f"{self.explore_std:g}",
+            ]  # fmt: skip
+        if self.critic_warmup_steps:
+            args += ["--critic-warmup-steps", str(self.critic_warmup_steps)]
+        if self.bc_weight:
+            args += ["--bc-weight", f"{self.bc_weight:g}"]
+        for key, value in sorted(self.env_kwargs.items()):
+            args += ["--env-kwarg", f"{key}={value!r}"]
+        for key, value in sorted(self.hparams.items()):
+            args += ["--hparam", f"{key}={value!r}"]
+        if not self.progress_bar:
+            args.append("--no-progress")
+        return shlex.join(args)
+
+
+def versions() -> dict[str, str]:
+    """Versions of the libraries a trained model depends on."""
+    import mujoco
+    import stable_baselines3
+    import torch
+
+    return {
+        "pvf_gym": pvf_gym.__version__,
+        "stable_baselines3": stable_baselines3.__version__,
+        "torch": torch.__version__,
+        "gymnasium": gym.__version__,
+        "mujoco": mujoco.__version__,
+        "numpy": np.__version__,
+        "python": sys.version.split()[0],
+    }
+
+
+
+def limits_meta(config: TrainConfig) -> dict[str, Any] | None:
+    """The ``model.json`` ``limits`` record (with the env's dt and max_force), or None."""
+    limits = config.limits()
+    if limits is None:
+        return None
+    env = gym.make(pvf_gym.ENV_ID, **physics_kwargs(config))
+    base = env.unwrapped
+    record = {**limits.to_dict(), "dt": float(base.dt), "max_force": float(base.max_force)}
+    record["delay_steps"] = limits.delay_steps(record["dt"])
+    env.close()
+    return record
+
+
+
+def physics_kwargs(config: TrainConfig) -> dict[str, Any]:
+    """The env kwargs that change the physics or the task (not the reward weights)."""
+    return {
+        k: v
+        for k, v in config.env_kwargs.items()
+        if k not in ("progress_weight", "success_bonus", "collision_penalty")
+        and k not in ("contact_penalty", "effort_weight")
+    }
+
+
