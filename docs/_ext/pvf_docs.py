@@ -35,7 +35,7 @@ THIRD_PARTY = (
     "numpy", "np", "numba", "mujoco", "gymnasium", "gym", "scipy", "sklearn", "torch",
     "stable_baselines3", "ray", "matplotlib", "statsmodels", "tqdm", "dtaidistance",
     "collections", "typing", "types", "pathlib", "os", "argparse", "concurrent",
-    "multiprocessing", "subprocess", "threading", "io",
+    "multiprocessing", "subprocess", "threading", "io", "inspect",
 )
 # The same types where a signature names them unqualified, as imported, and the modules'
 # own names for numpy.typing.NDArray[...] (type aliases, which autodoc shows by name).

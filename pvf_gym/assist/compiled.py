@@ -11,18 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pvf_gym.assist import blend, confidence, escape, hard, paper
-from pvf_gym.assist.base import (
-    BLEND,
-    CONFIDENCE,
-    ESCAPE,
-    EXTERNAL,
-    HARD,
-    PAPER,
-    PLUGIN,
-    PLUGIN_ADDRESS,
-    PLUGIN_PARAMS,
-)
+from pvf_gym.assist import base, blend, confidence, escape, hard, paper
 from pvf_gym.jit import void_caller
 
 _call_plugin = void_caller("ppppppppiid")
@@ -41,22 +30,22 @@ def weigh(
     to the carts, ``phases`` the carts' phases the guides were evaluated at, ``xd`` the
     wrist velocity; all (N,) but ``xd`` (3,).
     """
-    if code == PAPER:
+    if code == base.PAPER:
         paper.step(maha, q, w)
-    elif code == HARD:
+    elif code == base.HARD:
         hard.step(params, state, fresh, dt, maha, q, w)
-    elif code == ESCAPE:
+    elif code == base.ESCAPE:
         escape.step(params, state, fresh, dt, eps_sq, q, w)
-    elif code == BLEND:
+    elif code == base.BLEND:
         blend.step(params, state, fresh, dt, eps_sq, phases, xd, q, w)
-    elif code == CONFIDENCE:
+    elif code == base.CONFIDENCE:
         confidence.step(params, maha, q, w)
-    elif code == EXTERNAL:
+    elif code == base.EXTERNAL:
         n = q.shape[0]
         for i in range(n):
             q[i] = state[i]
             w[i] = state[n + i]
-    elif code == PLUGIN:
+    elif code == base.PLUGIN:
         plugin_step(params, state, fresh, dt, maha, eps_sq, phases, xd, q, w)
 
 
@@ -67,29 +56,33 @@ def plugin_step(
 ) -> None:  # fmt: skip
     """Call a plug-in's ``step`` on contiguous copies of the inputs (columns of the tick's
     guide outputs are strided), then copy its q and w out."""
+    # buf: rows maha, eps_sq, phases, q, w of n each, then xd (3,); addresses in bytes.
     n = q.shape[0]
-    buf = np.empty(5 * n + 3)
+    buf = np.empty((5, n))
+    xd_c = np.empty(3)
     for i in range(n):
-        buf[i] = maha[i]
-        buf[n + i] = eps_sq[i]
-        buf[2 * n + i] = phases[i]
+        buf[0, i] = maha[i]
+        buf[1, i] = eps_sq[i]
+        buf[2, i] = phases[i]
     for r in range(3):
-        buf[5 * n + r] = xd[r]
-    at = buf.ctypes.data
+        xd_c[r] = xd[r]
+    row = buf.ctypes.data
+    step = buf.strides[0]
     _call_plugin(
-        int(params[PLUGIN_ADDRESS]),
-        (params.ctypes.data + 8 * PLUGIN_PARAMS, state.ctypes.data, at, at + 8 * n,
-         at + 16 * n, at + 40 * n, at + 24 * n, at + 32 * n, n, 1 if fresh else 0, dt),
+        int(params[base.PLUGIN_ADDRESS]),
+        (params.ctypes.data + params.strides[0] * base.PLUGIN_PARAMS, state.ctypes.data, row,
+         row + step, row + 2 * step, xd_c.ctypes.data, row + 3 * step, row + 4 * step, n,
+         1 if fresh else 0, dt),
     )  # fmt: skip
     for i in range(n):
-        q[i] = buf[3 * n + i]
-        w[i] = buf[4 * n + i]
+        q[i] = buf[3, i]
+        w[i] = buf[4, i]
 
 
 @njit(cache=True, error_model="numpy")
 def has_removal(code: int) -> bool:
     """Whether the method adds a force term besides its weights."""
-    return code == ESCAPE
+    return code == base.ESCAPE
 
 
 @njit(cache=True, error_model="numpy")
@@ -98,7 +91,7 @@ def removal_into(
     out: np.ndarray,
 ) -> None:  # fmt: skip
     """The method's extra force on the wrist (3,) into ``out``, given the applied weights."""
-    if code == ESCAPE:
+    if code == base.ESCAPE:
         escape.removal_into(w, forces, jac_vm, state, out)
     else:
         for r in range(3):

@@ -9,19 +9,8 @@ from __future__ import annotations
 
 import numpy as np
 
-from pvf_gym.assist import blend, confidence, escape, hard, paper, plugins
-from pvf_gym.assist.base import (
-    BLEND,
-    CONFIDENCE,
-    ESCAPE,
-    EXTERNAL,
-    HARD,
-    PAPER,
-    PLUGIN,
-    PLUGIN_ADDRESS,
-    PLUGIN_PARAMS,
-    FloatArray,
-)
+from pvf_gym.assist import base, blend, confidence, escape, hard, paper, plugins
+from pvf_gym.assist.base import FloatArray
 
 
 def reference_weigh(
@@ -29,22 +18,22 @@ def reference_weigh(
     maha: FloatArray, eps_sq: FloatArray, phases: FloatArray, xd: FloatArray,
 ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
     """(q, w) of the method ``code``; advances ``state`` in place, as :func:`pvf_gym.assist.compiled.weigh`."""
-    if code == PAPER:
+    if code == base.PAPER:
         return paper.reference(maha)
-    if code == HARD:
+    if code == base.HARD:
         return hard.reference(maha, params, state, fresh, dt)
-    if code == ESCAPE:
+    if code == base.ESCAPE:
         return escape.reference(eps_sq, params, state, fresh, dt)
-    if code == BLEND:
+    if code == base.BLEND:
         return blend.reference(eps_sq, phases, xd, params, state, fresh, dt)
-    if code == CONFIDENCE:
+    if code == base.CONFIDENCE:
         return confidence.reference(maha, params)
-    if code == EXTERNAL:
+    if code == base.EXTERNAL:
         n = len(maha)
         return state[:n].copy(), state[n : 2 * n].copy()
-    if code == PLUGIN:
-        method = plugins.by_address(int(params[PLUGIN_ADDRESS])).module
-        q, w = method.reference(params[PLUGIN_PARAMS:], state, fresh, dt, maha, eps_sq, phases, xd)
+    if code == base.PLUGIN:
+        method = plugins.by_address(int(params[base.PLUGIN_ADDRESS])).module
+        q, w = method.reference(params[base.PLUGIN_PARAMS:], state, fresh, dt, maha, eps_sq, phases, xd)
         return np.asarray(q, dtype=np.float64), np.asarray(w, dtype=np.float64)
     raise ValueError(f"unknown method code {code}")
 
@@ -53,6 +42,6 @@ def reference_removal(
     code: int, state: FloatArray, w: FloatArray, forces: FloatArray, jac_vm: FloatArray
 ) -> FloatArray:
     """The method's extra force on the wrist (3,), given the applied weights."""
-    if code == ESCAPE:
+    if code == base.ESCAPE:
         return escape.tangent_removal(w, forces, jac_vm, state)
     return np.zeros(3)

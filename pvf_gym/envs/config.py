@@ -62,7 +62,7 @@ def option(
     return field(default=default, metadata={"doc": doc, "kind": kind, "check": check})
 
 
-class _Group:
+class OptionGroup:
     """What every group does at construction: convert and check each keyword."""
 
     TITLE: ClassVar[str] = ""
@@ -84,7 +84,7 @@ class _Group:
 
 
 @dataclass(frozen=True)
-class PhysicsOptions(_Group):
+class PhysicsOptions(OptionGroup):
     """The scene, its guides and tasks, and the rates."""
 
     TITLE: ClassVar[str] = "Scene, physics and rates"
@@ -105,7 +105,7 @@ class PhysicsOptions(_Group):
 
 
 @dataclass(frozen=True)
-class GainOptions(_Group):
+class GainOptions(OptionGroup):
     """The controller's gains (:class:`~pvf_gym.control.ControllerGains`) and switches."""
 
     TITLE: ClassVar[str] = "Controller"
@@ -154,7 +154,7 @@ class GainOptions(_Group):
 
 
 @dataclass(frozen=True)
-class MethodOptions(_Group):
+class MethodOptions(OptionGroup):
     """The assistance mode and how "multi" weights the guides."""
 
     TITLE: ClassVar[str] = "Assistance"
@@ -193,7 +193,7 @@ class MethodOptions(_Group):
 
 
 @dataclass(frozen=True)
-class TankOptions(_Group):
+class TankOptions(OptionGroup):
     """The energy tank (:class:`~pvf_gym.control.TankConfig`)."""
 
     TITLE: ClassVar[str] = "Energy tank"
@@ -216,7 +216,7 @@ class TankOptions(_Group):
 
 
 @dataclass(frozen=True)
-class RewardOptions(_Group):
+class RewardOptions(OptionGroup):
     """The reward weights (the env's Rewards section)."""
 
     TITLE: ClassVar[str] = "Rewards"
@@ -228,7 +228,7 @@ class RewardOptions(_Group):
 
 
 @dataclass(frozen=True)
-class LimitOptions(_Group):
+class LimitOptions(OptionGroup):
     """The operator's force scale and the success test."""
 
     TITLE: ClassVar[str] = "Limits"
@@ -240,7 +240,7 @@ class LimitOptions(_Group):
 
 
 @dataclass(frozen=True)
-class RenderOptions(_Group):
+class RenderOptions(OptionGroup):
     """How frames are rendered."""
 
     TITLE: ClassVar[str] = "Rendering"
@@ -281,7 +281,7 @@ class EnvConfig:
     render: RenderOptions = field(default_factory=RenderOptions)
 
     @classmethod
-    def groups(cls) -> dict[str, type[_Group]]:
+    def groups(cls) -> dict[str, type[OptionGroup]]:
         """Group name → its dataclass, in the order of the documentation."""
         return {f.name: f.default_factory for f in dataclasses.fields(cls)}  # type: ignore[misc]
 
