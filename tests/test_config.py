@@ -86,3 +86,15 @@ def test_bad_configuration_is_one_clear_error() -> None:
         EnvConfig.from_kwargs(assistance_params={"nope": 1.0})
     with pytest.raises(TypeError, match="config must be an EnvConfig"):
         CupboardEnv(config={"max_force": 3.0})  # type: ignore[arg-type]
+
+
+def test_the_vector_env_takes_a_config_too() -> None:
+    config = EnvConfig.from_kwargs(max_force=30.0, frame_skip=5)
+    envs = gym.make_vec(pvf_gym.ENV_ID, num_envs=2, config=config)
+    try:
+        assert all(e.config == config for e in envs.unwrapped.envs)
+        envs.reset(seed=0)
+        *_, info = envs.step(np.ones((2, 3), np.float32))
+        np.testing.assert_allclose(info["operator_force"], np.full((2, 3), 30.0))
+    finally:
+        envs.close()
