@@ -44,7 +44,7 @@ def test_config_and_keywords_make_the_same_env() -> None:
 
 def test_keywords_beside_a_config_override_it_and_round_trip() -> None:
     config = EnvConfig.from_kwargs(max_force=30.0, task="lower")
-    env = CupboardEnv(config, max_force=25)
+    env = CupboardEnv(config=config, max_force=25)
     assert env.max_force == 25.0 and env.task == "lower"
     assert EnvConfig.from_kwargs(**env.config.kwargs()) == env.config
     assert set(env.config.kwargs()) == set(EnvConfig.keywords())
@@ -76,8 +76,8 @@ def test_bad_configuration_is_one_clear_error() -> None:
         CupboardEnv(max_forse=3.0)
     with pytest.raises(ValueError, match="frame_skip=0 must be > 0"):
         EnvConfig.from_kwargs(frame_skip=0)
-    with pytest.raises(ValueError, match="max_force='strong' must be a float"):
-        EnvConfig.from_kwargs(max_force="strong")
+    with pytest.raises(ValueError, match="reset_noise_scale='much' must be a float"):
+        EnvConfig.from_kwargs(reset_noise_scale="much")
     with pytest.raises(ValueError, match="tank_initial=3.0 must lie in"):
         EnvConfig.from_kwargs(tank_initial=3.0)
     with pytest.raises(ValueError, match="gain k=0.0 must be > 0"):

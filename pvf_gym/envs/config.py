@@ -71,6 +71,10 @@ class OptionGroup:
         for f in dataclasses.fields(self):  # type: ignore[arg-type]
             value = getattr(self, f.name)
             kind = f.metadata["kind"]
+            # The check sees the value as given (``max_force=-1`` is named as -1), then
+            # the value is converted, as the env has always done.
+            if f.metadata["check"] is not None:
+                f.metadata["check"](f.name, value)
             if kind is not None:
                 try:
                     value = kind(value)
@@ -79,8 +83,6 @@ class OptionGroup:
                         f"{f.name}={value!r} must be a {kind.__name__}"
                     ) from err
                 object.__setattr__(self, f.name, value)
-            if f.metadata["check"] is not None:
-                f.metadata["check"](f.name, value)
 
 
 @dataclass(frozen=True)
@@ -383,14 +385,36 @@ def arguments_table() -> str:
     return "\n".join(parts).rstrip("\n")
 
 
+SIGNATURE_ORDER = (
+    "assistance", "task", "guides", "max_force", "k", "b", "b_vm_max", "b_vm_gamma",
+    "frozen_phases", "orientation_stiffness", "orientation_damping", "posture_stiffness",
+    "posture_damping", "wrist_damping", "coriolis_compensation", "energy_tank", "tank_min",
+    "tank_max", "tank_initial", "frame_skip", "reset_noise_scale", "success_tolerance",
+    "success_speed", "progress_weight", "success_bonus", "collision_penalty",
+    "contact_penalty", "effort_weight", "render_mode", "width", "height", "camera",
+    "xml_file", "show_guides", "assistance_method", "assistance_params",
+)  # fmt: skip
+"""The env's keywords in the order its signature has always listed them (the docs group
+them instead): messages that list the valid keywords, such as ``pvf benchmark``'s, keep
+their order. Held equal to the groups' fields at import."""
+
+
 def signature_parameters() -> list[inspect.Parameter]:
-    """``config`` and every keyword with its default, as the env's signature shows them."""
-    params = [inspect.Parameter("config", inspect.Parameter.POSITIONAL_OR_KEYWORD, default=None,
-                                annotation="EnvConfig | None")]  # fmt: skip
-    for kind in EnvConfig.groups().values():
-        for f in dataclasses.fields(kind):  # type: ignore[arg-type]
-            params.append(
-                inspect.Parameter(f.name, inspect.Parameter.KEYWORD_ONLY, default=f.default,
-                                  annotation=f.type)  # fmt: skip
-            )
+    """Every keyword with its default, then ``config``, as the env's signature shows them."""
+    fields = {
+        f.name: f
+        for kind in EnvConfig.groups().values()
+        for f in dataclasses.fields(kind)  # type: ignore[arg-type]
+    }
+    if set(fields) != set(SIGNATURE_ORDER) or len(fields) != len(SIGNATURE_ORDER):
+        raise RuntimeError(
+            "SIGNATURE_ORDER must list every EnvConfig keyword once; differs by "
+            f"{sorted(set(fields) ^ set(SIGNATURE_ORDER))}"
+        )
+    keyword = inspect.Parameter.KEYWORD_ONLY
+    params = [
+        inspect.Parameter(n, keyword, default=fields[n].default, annotation=fields[n].type)
+        for n in SIGNATURE_ORDER
+    ]
+    params.append(inspect.Parameter("config", keyword, default=None, annotation="EnvConfig | None"))
     return params

@@ -205,7 +205,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
 
-    def __init__(self, config: EnvConfig | None = None, **kwargs: Any) -> None:
+    def __init__(self, *, config: EnvConfig | None = None, **kwargs: Any) -> None:
         # Every keyword, its default and its check belong to EnvConfig (the Arguments table).
         cfg = EnvConfig.build(config, kwargs)
         # Pickling rebuilds the env from its keywords (Gymnasium's EzPickle convention).
