@@ -110,13 +110,23 @@ def leaderboard_markdown(
     return "\n".join(lines) + "\n"
 
 
+def scene_label(env_id: str, env_kwargs: Mapping[str, Any]) -> str:
+    """How tables name a run's scene: the env id, and the scene file when ``xml_file`` is given.
+
+    A run on a user's own scene is not a run on the env id's shipped scene, so its heading
+    says which file it was (``my_scene.xml (pvf_gym/Cupboard-v0)``).
+    """
+    xml = env_kwargs.get("xml_file")
+    return f"{Path(str(xml)).name} ({env_id})" if xml is not None else env_id
+
+
 def write_leaderboard(
     path: Path,
     folders: Mapping[str, Path],
     methods: Sequence[str] | None = None,
     command: str | None = None,
 ) -> str:
-    """Read each scene's ``episodes.csv`` (``folders``: env id → run folder), write ``path``."""
+    """Read each scene's ``episodes.csv`` (``folders``: scene label → run folder), write ``path``."""
     scenes = {scene: read_episodes(folder / "episodes.csv") for scene, folder in folders.items()}
     markdown = leaderboard_markdown(scenes, methods, command)
     with atomic_write(path) as fh:

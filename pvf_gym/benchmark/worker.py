@@ -28,6 +28,7 @@ from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec, make_kwargs
 from pvf_gym.benchmark.episode import EpisodeLog, run_episode
 from pvf_gym.benchmark.measures import episode_measures
 from pvf_gym.benchmark.operator import bind_operator
+from pvf_gym.benchmark.origin import dependency_origin
 from pvf_gym.benchmark.results import EpisodeKey
 from pvf_gym.envs.tasks import GuideNamingWarning
 
@@ -62,15 +63,27 @@ class EpisodeFailure:
     error_type: str
     message: str
     traceback: str
+    caller: str = ""
+    """When a dependency raised: the project's (or user's) function that called it."""
+    dependency: str = ""
+    """When a dependency raised: its module (``scipy.interpolate``)."""
 
     def describe(self) -> str:
-        """One line: who raised what, in which episode and at which step."""
+        """One line: who raised what, in which episode and at which step.
+
+        An exception from inside a dependency is prefixed by the caller that was running
+        (see :mod:`pvf_gym.benchmark.origin`), since the dependency's words rarely say what
+        the project was doing.
+        """
         what = f"{self.error_type}: {' '.join(self.message.split())}".rstrip(": ")
         who = (f"operator {self.operator!r}" if self.source == "operator"
                else f"the env (with operator {self.operator!r})")  # fmt: skip
         when = ("while being built" if self.step is None
                 else "in reset" if self.step == 0 else f"at step {self.step}")  # fmt: skip
-        return (f"{who} raised {what} {when} of task {self.task!r}, mode {self.mode!r}, "
+        said = " ".join(self.message.split())
+        did = (f", in {self.caller}, got {self.error_type} from {self.dependency} ({said})"
+               if self.caller else f" raised {what}")  # fmt: skip
+        return (f"{who}{did} {when} of task {self.task!r}, mode {self.mode!r}, "
                 f"episode {self.episode} (seed {self.seed})")  # fmt: skip
 
 
@@ -358,8 +371,10 @@ def _failure(
     job: int, spec: EpisodeSpec, step: int | None, source: str, exc: BaseException
 ) -> EpisodeFailure:
     """The :class:`EpisodeFailure` of ``exc`` raised by ``source`` in ``spec``'s episode."""
+    caller, dependency = dependency_origin(exc.__traceback__) or ("", "")
     return EpisodeFailure(
         job, spec.user, spec.task, spec.mode, spec.episode, spec.seed, step, source,
         type(exc).__name__, str(exc),
         "".join(traceback.format_exception(type(exc), exc, exc.__traceback__)),
+        caller, dependency,
     )  # fmt: skip

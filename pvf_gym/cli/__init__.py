@@ -12,7 +12,7 @@ if not any(os.environ.get(v) for v in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY"
     os.environ["MUJOCO_GL"] = "egl"
 
 from pvf_gym import __version__  # noqa: E402
-from pvf_gym.cli import benchmark, demo, demos, guides, operators, sweep, train  # noqa: E402
+from pvf_gym.cli import benchmark, demo, demos, guides, operators, scene, sweep, train  # noqa: E402
 from pvf_gym.cli.help_text import show_defaults  # noqa: E402
 
 
@@ -28,6 +28,7 @@ def build_parser() -> argparse.ArgumentParser:
     demos.add_parser(sub)
     guides.add_parser(sub)
     operators.add_parser(sub)
+    scene.add_parser(sub)
     sweep.add_parser(sub)
     train.add_parser(sub)
     from pvf_gym.cli import compare, play, stability

@@ -214,11 +214,15 @@ def factory_spec(entry: str) -> OperatorSpec:
 
 def operator_specs(text: str, users: int, seed: int) -> list[OperatorSpec]:
     """Turn ``--operators`` into specs; errors name the bad entry and what is valid."""
-    entries = [e.strip() for e in text.split(",") if e.strip()]
-    if not entries:
+    entries = [e.strip() for e in text.split(",")]
+    if not any(entries):
         raise ValueError(
             "--operators is empty; give 'population', NAME[,NAME...] or MODULE:FACTORY"
         )
+    if not all(entries):
+        k = entries.index("") + 1
+        raise ValueError(f"--operators {text!r}: entry {k} is empty; separate the entries "
+                         "by single commas, e.g. 'population,ppo'")  # fmt: skip
     specs: list[OperatorSpec] = []
     for entry in entries:
         if entry == "population":
@@ -459,6 +463,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     """:func:`run`'s body."""
+    from pvf_gym.benchmark.leaderboard import scene_label, write_leaderboard
     from pvf_gym.benchmark.outputs import write_outputs
     from pvf_gym.benchmark.runner import write_json
 
@@ -549,7 +554,8 @@ def _run(args: argparse.Namespace) -> int:
         groups = reliance_groups(rated, operator_groups(specs))
     for env_id, folder in folders.items():
         tasks = designs[env_id][0]
-        scene = f" on {env_id}" if len(env_ids) > 1 else ""
+        named = scene_label(env_id, env_kwargs)
+        scene = f" on {named}" if len(env_ids) > 1 or named != env_id else ""
         title = (
             f"pvf benchmark{scene}: {_count(len(specs), 'operator')} × {_count(len(tasks), 'task')} × "
             f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
@@ -559,9 +565,9 @@ def _run(args: argparse.Namespace) -> int:
         )
         if len(env_ids) == 1:
             print(table)
-    from pvf_gym.benchmark.leaderboard import write_leaderboard
 
-    board = write_leaderboard(out / "leaderboard.md", folders, methods, command_line())
+    labelled = {scene_label(e, env_kwargs): folder for e, folder in folders.items()}
+    board = write_leaderboard(out / "leaderboard.md", labelled, methods, command_line())
     if len(env_ids) > 1 or len(methods) > 1:
         print(board)
     workers = (

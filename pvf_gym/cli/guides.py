@@ -25,7 +25,7 @@ UNITS = ("m", "cm", "mm")
 
 def add_parser(sub: Any) -> None:
     """Register ``guides`` and its ``learn`` subcommand."""
-    p = sub.add_parser("guides", help="learn guides from demonstrations")
+    p = sub.add_parser("guides", help="learn, grow, import and check guide libraries")
     guides_sub = p.add_subparsers(dest="guides_command", required=True, metavar="ACTION")
     learn = guides_sub.add_parser(
         "learn", help="learn a guide library from an NPZ demo set or a folder of t,x,y,z CSV files"
@@ -72,9 +72,10 @@ def add_parser(sub: Any) -> None:
         help="MJCF scene whose goal_<task> sites name the guides (default: the shipped cupboard)",
     )
     learn.set_defaults(func=learn_command)
-    from pvf_gym.cli import guides_add
+    from pvf_gym.cli import guides_add, guides_import
 
     guides_add.add_parser(guides_sub)
+    guides_import.add_parsers(guides_sub)
 
 
 def _usage_error(message: str) -> NoReturn:

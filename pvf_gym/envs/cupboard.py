@@ -26,7 +26,13 @@ from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_python
 from pvf_gym.envs.reference import ReferencePath
 from pvf_gym.envs.reset_options import check_qvel, reach_hint, unreachable_message
 from pvf_gym.envs.snapshot import copy_state
-from pvf_gym.envs.tasks import Task, arm_reach, check_workspace, resolve_tasks
+from pvf_gym.envs.tasks import (
+    Task,
+    arm_reach,
+    check_guides_belong,
+    check_workspace,
+    resolve_tasks,
+)
 from pvf_gym.envs.viewer import HumanViewer, camera_id, check_display
 from pvf_gym.guides import GuideSet, load_guides
 from pvf_gym.guides.compiled import compile_guides
@@ -297,6 +303,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._drawn_rails = [markers.simplify_polyline(r) for r in self._rails]
         source = guides if isinstance(guides, (str, os.PathLike)) else type(self.guides).__name__
         check_workspace(self.scene, self.guides.names, self._rails, str(source or "default"))
+        check_guides_belong(self.scene, self.guides.names, self._rails, str(source or "default"))
         self._tasks: dict[str, Task] = resolve_tasks(self.scene, self.guides.names, self._rails)
         self._speed_limits = joint_speed_limits(self.scene)
         self.scene.reset()

@@ -11,7 +11,7 @@ of guides with any names works, on the shipped scene or on a user's own.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
 import mujoco
@@ -25,6 +25,13 @@ FloatArray = NDArray[np.float64]
 
 REACH_MARGIN = 0.05
 """Guide points this far beyond the arm's reach bound are refused (m)."""
+GOAL_MATCH_DISTANCE = 0.05
+"""A guide ending farther than this from every goal of the scene's tasks is not the scene's (m).
+
+Five times the env's default success tolerance: a guide learned in the scene ends within a
+centimetre or two of its goal, and a library from another scene typically tens of centimetres
+away (the error this guards against is a forgotten ``xml_file=``).
+"""
 
 
 class GuideNamingWarning(UserWarning):
@@ -111,3 +118,37 @@ def check_workspace(
                 f"{reach:.2f} m in {scene.xml_path.name}; positions must be in metres in "
                 "the scene's frame (`pvf guides learn --units mm|cm|m` converts demos)"
             )
+
+
+def nearest_goal(point: FloatArray, goals: Mapping[str, FloatArray]) -> tuple[str, float]:
+    """The goal nearest to ``point`` and its distance (m); ``goals`` must not be empty."""
+    name = min(goals, key=lambda g: float(np.linalg.norm(goals[g] - point)))
+    return name, float(np.linalg.norm(goals[name] - point))
+
+
+def check_guides_belong(
+    scene: CupboardScene, guide_names: Sequence[str], rails: Sequence[FloatArray], source: str
+) -> None:
+    """Refuse a library none of whose guides ends within :data:`GOAL_MATCH_DISTANCE` of a goal.
+
+    Only a scene that defines tasks is checked (a scene without goal sites takes its goals
+    from the guides), and one guide at a goal is enough: a library may add tasks of its own
+    beside the scene's (their goals are their end points). A library with no guide at any
+    goal is one from another scene, most often a user's guides on the shipped cupboard
+    because ``xml_file=`` was not given, which would otherwise only show as a warning to
+    rename the guides. The error names the guide that comes nearest.
+    """
+    if not scene.tasks:
+        return
+    goals = {t: scene.goal_position(t) for t in scene.tasks}
+    misses = [(*nearest_goal(rail[-1], goals), name, rail[-1])
+              for name, rail in zip(guide_names, rails, strict=True)]  # fmt: skip
+    goal, dist, name, end = min(misses, key=lambda m: m[1])
+    if dist > GOAL_MATCH_DISTANCE:
+        raise ValueError(
+            f"guides {source}: no guide ends within {100 * GOAL_MATCH_DISTANCE:.0f} cm of a "
+            f"goal of {scene.xml_path.name}'s tasks; the nearest, guide {name!r}, ends at "
+            f"{end.round(3).tolist()}, {100 * dist:.1f} cm from goal_{goal} at "
+            f"{goals[goal].round(3).tolist()}: xml_file= may be missing (the scene the "
+            "guides were made for)"
+        )
