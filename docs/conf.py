@@ -31,6 +31,8 @@ extensions = [
     "sphinx.ext.autodoc",
     "sphinx.ext.napoleon",
     "sphinx.ext.mathjax",
+    # MathJax 3 from the package into _static/mathjax: the maths renders with no network.
+    "sphinx-mathjax-offline",
     "pvf_docs",
 ]
 
@@ -52,6 +54,14 @@ autodoc_default_options: dict[str, bool] = {}
 autodoc_member_order = "bysource"
 autodoc_typehints = "description"
 autodoc_typehints_format = "short"
+# The modules' own names for numpy.typing.NDArray[...] are shown as written, not expanded to
+# ndarray[tuple[Any, ...], dtype[float64]]; the API index says what each one is.
+autodoc_type_aliases = {
+    "FloatArray": "FloatArray",
+    "IntArray": "IntArray",
+    "BoolArray": "BoolArray",
+    "ArrayLike": "ArrayLike",
+}
 # The docstrings put units in parentheses ("tau (N m): ..."), which napoleon would turn into
 # parameter types and cross-reference; as a plain field list they stay text.
 napoleon_google_docstring = True

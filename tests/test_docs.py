@@ -193,6 +193,18 @@ def test_site_builds_without_warnings(tmp_path: Path) -> None:
     assert 'id="pvf_gym.envs.cupboard.CupboardEnv"' in api
     assert 'id="pvf_gym.benchmark.operator.Operator"' in (
         out / "api" / "generated" / "pvf_gym.benchmark.html").read_text(encoding="utf-8")
+    # Offline: no page loads a script or a stylesheet from the network, the maths included.
+    remote = re.compile(r"<(?:script|link)\b[^>]*\b(?:src|href)=[\"']?(?:https?:)?//", re.I)
+    pages = sorted(out.rglob("*.html"))
+    assert len(pages) > 20
+    for page in pages:
+        html = page.read_text(encoding="utf-8")
+        found = remote.search(html)
+        assert found is None, f"{page.relative_to(out)} loads {found.group(0)}..."
+        assert "ndarray[tuple" not in html and "TypeAliasForwardRef" not in html, page
+    controller = (out / "controller.html").read_text(encoding="utf-8")
+    assert 'src="_static/mathjax/tex-chtml.js"' in controller
+    assert (out / "_static" / "mathjax" / "tex-chtml.js").is_file()
 
 
 def _run(argv: list[str], cwd: Path) -> str:

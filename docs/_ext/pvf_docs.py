@@ -39,7 +39,9 @@ THIRD_PARTY = (
 )
 # The same types where a signature names them unqualified, as imported, and the modules'
 # own names for numpy.typing.NDArray[...] (type aliases, which autodoc shows by name).
-THIRD_PARTY_BARE = ("NDArray", "Path", "AutoresetMode", "FloatArray", "IntArray", "BoolArray")
+THIRD_PARTY_BARE = (
+    "NDArray", "Path", "AutoresetMode", "FloatArray", "IntArray", "BoolArray", "ArrayLike",
+)
 NITPICK_IGNORE_REGEX: list[tuple[str, str]] = [] if os.environ.get("PVF_DOCS_NO_IGNORE") else [
     (r"py:.*", r"({})\..+".format("|".join(re.escape(m) for m in THIRD_PARTY))),
     (r"py:.*", r"({})".format("|".join(re.escape(n) for n in THIRD_PARTY_BARE))),
@@ -258,11 +260,35 @@ def _attribute_as_prose(self: Any) -> list[str]:
     return list(self._consume_to_end())
 
 
+def _alias_aware(original: Any) -> Any:
+    """``stringify_annotation`` that writes an ``autodoc_type_aliases`` name as that name.
+
+    Sphinx 9 evaluates the aliases to ``TypeAliasForwardRef`` objects, which its own
+    ``stringify_annotation`` does not know: with ``autodoc_typehints = "description"`` the
+    API pages then showed ``TypeAliasForwardRef('FloatArray')`` (and, without the aliases,
+    ``ndarray[tuple[Any, ...], dtype[float64]]``). Unions and generics recurse through the
+    module's own name, so the patched function handles ``FloatArray | None`` too.
+    """
+    from sphinx.util.inspect import TypeAliasForwardRef
+
+    def stringify(annotation: Any, /, *args: Any, **kwargs: Any) -> str:
+        if isinstance(annotation, TypeAliasForwardRef):
+            return str(annotation.name)
+        return str(original(annotation, *args, **kwargs))
+
+    return stringify
+
+
 def setup(app: Sphinx) -> dict[str, Any]:
     """Register the generators and the nitpick exceptions."""
+    import sphinx.util.typing
+    from sphinx.ext.autodoc._dynamic import _type_annotations
     from sphinx.ext.napoleon.docstring import GoogleDocstring
 
     GoogleDocstring._parse_attribute_docstring = _attribute_as_prose  # type: ignore[method-assign]
+    aware = _alias_aware(sphinx.util.typing.stringify_annotation)
+    sphinx.util.typing.stringify_annotation = aware
+    _type_annotations.stringify_annotation = aware
     app.connect("builder-inited", write_generated)
     app.connect("autodoc-process-docstring", markdown_docstring_pointer)
     app.connect("missing-reference", resolve_reexport)

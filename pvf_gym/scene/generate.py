@@ -1,7 +1,7 @@
 """Write a scene from goal points: boards, shelves or compartments around them, the arm inlined.
 
 :func:`write_scene` is what ``pvf scene new`` runs. The file it writes meets
-:data:`pvf_gym.scene.SCENE_CONTRACT` and stands alone: the arm's MJCF is copied into it in
+:data:`pvf_gym.scene.cupboard.SCENE_CONTRACT` and stands alone: the arm's MJCF is copied into it in
 place of the ``<include>`` (MuJoCo's include inserts the included file's top-level elements,
 so the inlined file compiles to the same model), and so it loads from any folder.
 
@@ -85,7 +85,7 @@ class SceneReport:
 
 
 @dataclass(frozen=True)
-class _Box:
+class Box:
     """An axis-aligned box geom: name, centre and half-sizes (m)."""
 
     name: str
@@ -98,23 +98,23 @@ def _fmt(values: ArrayLike) -> str:
     return " ".join(f"{float(v):.8g}" for v in np.asarray(values, dtype=np.float64).ravel())
 
 
-def _boards(goals: Mapping[str, FloatArray]) -> dict[str, _Box]:
+def _boards(goals: Mapping[str, FloatArray]) -> dict[str, Box]:
     """One board under each goal (see the module docstring)."""
     half = np.array([BOARD_DEPTH, BOARD_WIDTH, BOARD_THICKNESS]) / 2
     boards = {}
     for name, g in goals.items():
         top = g[2] - WRIST_ABOVE_BOARD
         centre = np.array([g[0] - WRIST_INTO_BOARD + half[0], g[1], top - half[2]])
-        boards[name] = _Box(f"cupboard_board_{name}", centre, half)
+        boards[name] = Box(f"cupboard_board_{name}", centre, half)
     return boards
 
 
-def _overlap_xy(a: _Box, b: _Box) -> bool:
+def _overlap_xy(a: Box, b: Box) -> bool:
     """True if two boxes overlap seen from above."""
     return bool(np.all(np.abs(a.centre[:2] - b.centre[:2]) < a.half[:2] + b.half[:2]))
 
 
-def furniture(goals: Mapping[str, FloatArray], kind: str, floor_z: float) -> list[_Box]:
+def furniture(goals: Mapping[str, FloatArray], kind: str, floor_z: float) -> list[Box]:
     """The boxes of a ``kind`` of furniture for ``goals``, down to the floor at ``floor_z``."""
     if kind not in KINDS:
         raise SceneError(f"unknown kind {kind!r}; valid: {', '.join(KINDS)}")
@@ -136,9 +136,9 @@ def furniture(goals: Mapping[str, FloatArray], kind: str, floor_z: float) -> lis
     mid_z, half_z = (floor_z + top) / 2, (top - floor_z) / 2
     mid_x, half_x = (lo[0] + hi[0]) / 2, (hi[0] - lo[0]) / 2
     boxes += [
-        _Box("cupboard_side_left", np.array([mid_x, hi[1] + t, mid_z]), np.array([half_x, t, half_z])),
-        _Box("cupboard_side_right", np.array([mid_x, lo[1] - t, mid_z]), np.array([half_x, t, half_z])),
-        _Box("cupboard_back", np.array([hi[0] + t, (lo[1] + hi[1]) / 2, mid_z]),
+        Box("cupboard_side_left", np.array([mid_x, hi[1] + t, mid_z]), np.array([half_x, t, half_z])),
+        Box("cupboard_side_right", np.array([mid_x, lo[1] - t, mid_z]), np.array([half_x, t, half_z])),
+        Box("cupboard_back", np.array([hi[0] + t, (lo[1] + hi[1]) / 2, mid_z]),
              np.array([t, (hi[1] - lo[1]) / 2 + BOARD_THICKNESS, half_z])),
     ]  # fmt: skip
     if kind == "compartments":
@@ -148,7 +148,7 @@ def furniture(goals: Mapping[str, FloatArray], kind: str, floor_z: float) -> lis
                          and o.centre[2] - o.half[2] <= ceiling for o in boards.values())  # fmt: skip
             if not closed:
                 centre = np.array([b.centre[0], b.centre[1], ceiling + t])
-                boxes.append(_Box(f"cupboard_ceiling_{name}", centre, b.half.copy()))
+                boxes.append(Box(f"cupboard_ceiling_{name}", centre, b.half.copy()))
     return boxes
 
 
