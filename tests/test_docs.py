@@ -187,7 +187,8 @@ def test_site_builds_without_warnings(tmp_path: Path) -> None:
         assert kwarg in spec, f"the environment page lacks {kwarg!r}"
     cli = (out / "cli.html").read_text(encoding="utf-8")
     for command in ("benchmark", "compare", "demo", "demos record", "guides learn",
-                    "guides add", "operators eval", "play", "stability", "sweep", "train"):
+                    "guides add", "guides import", "guides ends", "guides check", "operators eval",
+                    "play", "scene new", "stability", "sweep", "train"):
         assert f"pvf {command}" in cli, command
     api = (out / "api" / "generated" / "pvf_gym.envs.html").read_text(encoding="utf-8")
     assert 'id="pvf_gym.envs.cupboard.CupboardEnv"' in api

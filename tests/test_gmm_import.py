@@ -181,3 +181,10 @@ def test_bad_gmm_files_are_one_line_naming_file_and_line(tmp_path: Path, capsys)
         ([first, "--transform", "1,2", *out], "--transform '1,2'"),
     ):
         _one_line_exit_2(["guides", "import", *argv], capsys, needle)
+
+
+def test_the_cli_formats_are_the_readers() -> None:
+    from pvf_gym.cli import guides_import
+    from pvf_gym.guides import gmm_files
+
+    assert guides_import.FORMATS == tuple(gmm_files.READERS) == gmm_files.FORMATS

@@ -124,3 +124,11 @@ def test_bad_scene_inputs_are_one_line(tmp_path: Path, capsys) -> None:
     with pytest.raises(SceneError, match="unknown kind 'tower'"):
         write_scene({"a": (0.865, 0, 0.3)}, tmp_path / "s.xml", START, kind="tower")
     assert os.listdir(tmp_path) == ["goals.csv"]
+
+
+def test_the_cli_choices_are_the_library_choices() -> None:
+    from pvf_gym.cli import scene as cli_scene
+    from pvf_gym.scene import generate
+
+    assert cli_scene.KINDS == generate.KINDS
+    assert cli_scene.ARMS == tuple(generate.ARMS)

@@ -26,13 +26,7 @@ from pvf_gym.envs.physics import LoopArrays, MujocoHandles, simulate_python
 from pvf_gym.envs.reference import ReferencePath
 from pvf_gym.envs.reset_options import check_qvel, reach_hint, unreachable_message
 from pvf_gym.envs.snapshot import copy_state
-from pvf_gym.envs.tasks import (
-    Task,
-    arm_reach,
-    check_guides_belong,
-    check_workspace,
-    resolve_tasks,
-)
+from pvf_gym.envs.tasks import Task, arm_reach, check_guides_belong, check_workspace, resolve_tasks
 from pvf_gym.envs.viewer import HumanViewer, camera_id, check_display
 from pvf_gym.guides import GuideSet, load_guides
 from pvf_gym.guides.compiled import compile_guides

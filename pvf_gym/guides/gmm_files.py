@@ -159,6 +159,9 @@ NPZ_ARRAYS = ("priors", "means", "covariances")
 def read_npz_gmm(path: str | Path) -> ImportedGMM:
     """Read one mixture in the ``npz`` layout (see the module docstring)."""
     path = Path(path)
+    if not zipfile.is_zipfile(path):
+        raise GMMFileError(f"{path}: not an .npz file (a zip of arrays); text files in the "
+                           "authors' format take --format graiola")  # fmt: skip
     try:
         with np.load(path, allow_pickle=False) as data:
             missing = [a for a in NPZ_ARRAYS if a not in data.files]

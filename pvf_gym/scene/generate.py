@@ -98,6 +98,11 @@ def _fmt(values: ArrayLike) -> str:
     return " ".join(f"{float(v):.8g}" for v in np.asarray(values, dtype=np.float64).ravel())
 
 
+def _point(p: ArrayLike) -> str:
+    """A point as the error messages print it, to the millimetre."""
+    return "(" + ", ".join(f"{v:.3f}" for v in np.asarray(p, dtype=np.float64)) + ")"
+
+
 def _boards(goals: Mapping[str, FloatArray]) -> dict[str, Box]:
     """One board under each goal (see the module docstring)."""
     half = np.array([BOARD_DEPTH, BOARD_WIDTH, BOARD_THICKNESS]) / 2
@@ -122,7 +127,7 @@ def furniture(goals: Mapping[str, FloatArray], kind: str, floor_z: float) -> lis
     for name, b in boards.items():
         if b.centre[2] - b.half[2] < floor_z:
             raise SceneError(
-                f"goal {name!r} at {np.round(goals[name], 3).tolist()}: its board would lie "
+                f"goal {name!r} {_point(goals[name])}: its board would lie "
                 f"below the floor (z = {floor_z:g} m); goals must be at least "
                 f"{WRIST_ABOVE_BOARD + BOARD_THICKNESS:g} m above it"
             )
@@ -234,11 +239,6 @@ def nearest_reachable(
         else:
             hi = mid
     return start + lo * (goal - start)
-
-
-def _point(p: ArrayLike) -> str:
-    """A point as the error messages print it, to the millimetre."""
-    return "(" + ", ".join(f"{v:.3f}" for v in np.asarray(p, dtype=np.float64)) + ")"
 
 
 def write_scene(
