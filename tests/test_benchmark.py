@@ -193,7 +193,7 @@ def test_an_unknown_task_is_one_line_naming_the_env_tasks(
 def test_a_library_of_three_guides_with_its_own_names_is_benchmarked(tmp_path: Path) -> None:
     # Tasks come from the guides: a, b, c, in guide order, in the design and the outputs.
     start = [0.62, -0.4, 0.36]
-    ends = [[0.60, 0.10, 0.55], [0.55, 0.05, 0.30], [0.45, -0.15, 0.60]]
+    ends = [[0.85, 0.00, 0.53], [0.55, 0.05, 0.30], [0.45, -0.15, 0.60]]  # a: at goal_upper
     doc = {"format_version": 1, "units": "m", "kind": "spline", "guides": [
         {"name": n, "via_points": [start, e], "tube_std": 0.03} for n, e in zip("abc", ends, strict=True)
     ]}  # fmt: skip

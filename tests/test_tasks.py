@@ -24,9 +24,13 @@ START = np.array([0.62, -0.4, 0.36])
 
 
 def _three_guides(scale: float = 1.0) -> SplineGuides:
-    """Three reaches from the start to points in front of the cupboard, named a, b, c."""
+    """Three reaches from the start to points in front of the cupboard, named a, b, c.
+
+    The first ends 1.6 cm from the scene's goal_upper, so the library belongs to the scene
+    (``gym.make`` refuses one with no guide within 5 cm of a goal); b and c end elsewhere.
+    """
     ends = [
-        np.array([0.60, 0.10, 0.55]),
+        np.array([0.85, 0.00, 0.53]),
         np.array([0.55, 0.05, 0.30]),
         np.array([0.45, -0.15, 0.60]),
     ]
@@ -70,6 +74,28 @@ def test_a_guide_named_after_a_scene_site_takes_the_site_goal() -> None:
 def test_guides_that_match_no_scene_task_warn_once_at_make() -> None:
     with pytest.warns(UserWarning, match=r"match none of the tasks \['upper', 'lower'\]"):
         CupboardEnv(guides=_three_guides())
+
+
+def test_a_library_of_another_scene_is_refused_naming_its_nearest_guide(tmp_path: Path) -> None:
+    vias = [np.array(v) for v in _three_guides().via_points]
+    vias[0][-1] = [0.60, 0.10, 0.55]  # now no guide ends within 5 cm of a goal
+    far = SplineGuides(vias, [0.03] * 3, ["a", "b", "c"])
+    with pytest.raises(ValueError, match=r"no guide ends within 5 cm of a goal of cupboard\.xml's "
+                       r"tasks; the nearest, guide 'a', .* 28\.4 cm from goal_upper .*xml_file="):  # fmt: skip
+        CupboardEnv(guides=far)
+    # A scene that defines no tasks takes every goal from the guides: nothing to belong to.
+    env = CupboardEnv(guides=far, xml_file=str(bare_cupboard(tmp_path)))
+    assert env.scene.tasks == () and env.tasks == ("a", "b", "c")
+
+
+def bare_cupboard(folder: Path) -> Path:
+    """The shipped cupboard without its goal and place sites (a scene with no tasks), in ``folder``."""
+    text = asset_path("cupboard.xml").read_text()
+    bare = "\n".join(line for line in text.splitlines()
+                     if 'name="goal_' not in line and 'name="place_' not in line)  # fmt: skip
+    shutil.copy(asset_path("iiwa14.xml"), folder / "iiwa14.xml")
+    (folder / "bare_cupboard.xml").write_text(bare)
+    return folder / "bare_cupboard.xml"
 
 
 def test_a_library_in_millimetres_is_refused_at_make() -> None:

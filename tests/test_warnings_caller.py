@@ -24,7 +24,7 @@ from pvf_gym.envs.tasks import GuideNamingWarning
 def three(tmp_path: Path) -> Path:
     """A spline library of guides a, b, c: names that match none of the cupboard's tasks."""
     start = [0.62, -0.4, 0.36]
-    ends = [[0.60, 0.10, 0.55], [0.55, 0.05, 0.30], [0.45, -0.15, 0.60]]
+    ends = [[0.85, 0.00, 0.53], [0.55, 0.05, 0.30], [0.45, -0.15, 0.60]]  # a: at goal_upper
     doc = {"format_version": 1, "units": "m", "kind": "spline", "guides": [
         {"name": n, "via_points": [start, e], "tube_std": 0.03} for n, e in zip("abc", ends, strict=True)
     ]}  # fmt: skip

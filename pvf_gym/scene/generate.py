@@ -20,7 +20,7 @@ collision classes and the seed of the home pose. Its cupboard and sites are repl
 * site ``start`` and keyframe ``home``: the arm at the start by the package's IK
   (:meth:`CupboardScene.solve_ik`) with the tool axis along world +x, into the boards.
 
-Every goal is checked by the same IK from home; a goal the arm cannot reach with that
+Every goal is checked by the same IK, stepping from home towards it; a goal the arm cannot reach with that
 orientation is a :class:`SceneError` naming it and the nearest reachable point on the way
 from the start. The arm must also clear the furniture at home and at every goal.
 """
@@ -65,6 +65,8 @@ BOARD_THICKNESS = 0.02
 """Board, wall and ceiling thickness (m), as the shipped cupboard's."""
 CLEAR_HEIGHT = 0.30
 """Clear height of a compartment over its board (m), as the shipped cupboard's."""
+REACH_STEPS = 8
+"""Steps from the start to a goal in which the IK follows the arm (see :func:`reach_from`)."""
 REACH_BISECTIONS = 14
 """Halvings of the start-goal segment to find the nearest reachable point (0.1 mm in 1.5 m)."""
 
@@ -222,6 +224,23 @@ def _reach(scene: CupboardScene, point: FloatArray, q_init: FloatArray) -> tuple
     return scene.solve_ik(point, R_HOME, q_init=q_init)
 
 
+def reach_from(
+    scene: CupboardScene, start: FloatArray, goal: FloatArray, home: FloatArray
+) -> tuple[FloatArray, bool]:
+    """IK for ``goal`` reached from the start in :data:`REACH_STEPS` steps: ``(q, converged)``.
+
+    One jump from home can stall a damped least-squares IK short of a goal it reaches in
+    steps (measured: a goal 60 cm away), so each step starts from the last solution, as a
+    reach from the start would move the arm.
+    """
+    q = home
+    for f in np.linspace(0.0, 1.0, REACH_STEPS + 1)[1:]:
+        q, ok = _reach(scene, start + f * (goal - start), q)
+        if not ok:
+            return q, False
+    return q, True
+
+
 def nearest_reachable(
     scene: CupboardScene, start: FloatArray, goal: FloatArray, home: FloatArray
 ) -> FloatArray:
@@ -295,7 +314,7 @@ def write_scene(
         )
     goal_clearances: dict[str, float] = {}
     for name, goal in points.items():
-        q, ok = _reach(scene, goal, home)
+        q, ok = reach_from(scene, start, goal, home)
         if not ok:
             near = nearest_reachable(scene, start, goal, home)
             raise SceneError(
