@@ -230,7 +230,7 @@ def reach_from(
     """IK for ``goal`` reached from the start in :data:`REACH_STEPS` steps: ``(q, converged)``.
 
     One jump from home can stall a damped least-squares IK short of a goal it reaches in
-    steps (measured: a goal 60 cm away), so each step starts from the last solution, as a
+    steps (measured: a goal 70 cm from the start), so each step starts from the last solution, as a
     reach from the start would move the arm.
     """
     q = home
