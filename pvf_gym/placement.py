@@ -65,5 +65,7 @@ def parse_point(text: str, flag: str) -> FloatArray:
     except ValueError:
         values = []
     if len(values) != 3 or not all(np.isfinite(values)):
-        raise ValueError(f"{flag} {text!r}: give three finite numbers X,Y,Z in metres, e.g. 0.6,-0.4,0.36")
+        raise ValueError(
+            f"{flag} {text!r}: give three finite numbers X,Y,Z in metres, e.g. 0.6,-0.4,0.36"
+        )
     return np.array(values)

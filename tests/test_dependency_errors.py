@@ -42,7 +42,7 @@ def repeats_a_point() -> RepeatsAPoint:
 
 
 def test_a_dependency_error_in_an_episode_names_the_callers_function(
-    tmp_path: Path, capsys
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     with pytest.raises(SystemExit) as stop:
         main([*RUN, "--operators", f"r={HERE}:repeats_a_point", "--out", str(tmp_path / "r")])
@@ -66,7 +66,9 @@ def test_an_error_of_the_callers_own_has_no_origin() -> None:
         assert (origin and origin[1]) == expected
 
 
-def test_an_empty_operator_entry_is_one_line(tmp_path: Path, capsys) -> None:
+def test_an_empty_operator_entry_is_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     for text, k in (("population,,ppo", 2), ("population,", 2), (",population", 1)):
         with pytest.raises(SystemExit) as stop:
             main([*RUN, "--operators", text, "--out", str(tmp_path / "e")])

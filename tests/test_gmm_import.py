@@ -70,13 +70,20 @@ def gmr_mean_by_hand(
     priors: np.ndarray, means: np.ndarray, covs: np.ndarray, s: float
 ) -> np.ndarray:
     """GMR's mean at phase ``s``, written out: Σ_k h_k (μ_x,k + Σ_xs,k / σ²_k (s − μ_s,k))."""
-    w = np.array([p * norm.pdf(s, m[0], np.sqrt(c[0, 0])) for p, m, c in zip(priors, means, covs, strict=True)])
+    w = np.array(
+        [
+            p * norm.pdf(s, m[0], np.sqrt(c[0, 0]))
+            for p, m, c in zip(priors, means, covs, strict=True)
+        ]
+    )
     h = w / w.sum()
     lines = [m[1:] + c[1:, 0] / c[0, 0] * (s - m[0]) for m, c in zip(means, covs, strict=True)]
     return np.sum(h[:, None] * np.array(lines), axis=0)
 
 
-def test_imported_guide_mean_is_the_files_regression(tmp_path: Path, capsys) -> None:
+def test_imported_guide_mean_is_the_files_regression(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     files = four_files(tmp_path / "mm", scale=1000.0)
     out = tmp_path / "lib.npz"
     yaw, shift = 30.0, np.array([0.01, -0.02, 0.03])
@@ -116,7 +123,9 @@ def test_npz_format_gives_the_same_guide(tmp_path: Path) -> None:
                                    atol=1e-12)  # fmt: skip
 
 
-def test_ends_writes_the_goals_file_and_check_reads_a_scene(tmp_path: Path, capsys) -> None:
+def test_ends_writes_the_goals_file_and_check_reads_a_scene(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     lib = tmp_path / "lib.npz"
     assert main(["guides", "import", *map(str, four_files(tmp_path)), "--out", str(lib)]) == 0
     goals = tmp_path / "goals.csv"
@@ -139,7 +148,7 @@ def _bad(tmp_path: Path, name: str, text: str) -> Path:
     return path
 
 
-def _one_line_exit_2(argv: list[str], capsys, *needles: str) -> None:
+def _one_line_exit_2(argv: list[str], capsys: pytest.CaptureFixture[str], *needles: str) -> None:
     with pytest.raises(SystemExit) as stop:
         main(argv)
     err = capsys.readouterr().err
@@ -149,7 +158,9 @@ def _one_line_exit_2(argv: list[str], capsys, *needles: str) -> None:
         assert needle in err, err
 
 
-def test_bad_gmm_files_are_one_line_naming_file_and_line(tmp_path: Path, capsys) -> None:
+def test_bad_gmm_files_are_one_line_naming_file_and_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     good = four_files(tmp_path)[0].read_text().splitlines()
     out = ["--out", str(tmp_path / "x.npz")]
     cases = {

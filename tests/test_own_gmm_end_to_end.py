@@ -18,16 +18,25 @@ from pvf_gym.cli import main
 ENV = {**os.environ, "MUJOCO_GL": "egl", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1"}
 
 
-def test_four_gmms_sharing_a_start_to_a_scene_and_a_benchmark(tmp_path: Path, capsys) -> None:
+def test_four_gmms_sharing_a_start_to_a_scene_and_a_benchmark(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     files = four_files(tmp_path / "gmm")  # priors sum to 1.00001, as in the authors' files
     lib, goals, scene = tmp_path / "lib.npz", tmp_path / "goals.csv", tmp_path / "my_scene.xml"
-    assert main(["guides", "import", *map(str, files), "--format", "graiola", "--out", str(lib)]) == 0
+    assert (
+        main(["guides", "import", *map(str, files), "--format", "graiola", "--out", str(lib)]) == 0
+    )
     assert main(["guides", "ends", str(lib), "--out", str(goals)]) == 0
-    assert main(["scene", "new", "--goals", str(goals), "--out", str(scene), "--guides", str(lib)]) == 0
+    assert (
+        main(["scene", "new", "--goals", str(goals), "--out", str(scene), "--guides", str(lib)])
+        == 0
+    )
     assert main(["guides", "check", str(lib), "--xml-file", str(scene)]) == 0
     assert "4 of 4 guides end at a goal of my_scene.xml" in capsys.readouterr().out
     # Forgetting the scene is one error naming a guide, the nearest goal and xml_file=.
-    with pytest.raises(ValueError, match=r"guide 'shelf\d'.* cm from goal_(upper|lower).*xml_file="):
+    with pytest.raises(
+        ValueError, match=r"guide 'shelf\d'.* cm from goal_(upper|lower).*xml_file="
+    ):
         gym.make(pvf_gym.ENV_ID, guides=str(lib))
     out = tmp_path / "run"
     argv = [str(Path(sys.executable).parent / "pvf"), "benchmark", "--operators", "population",

@@ -56,7 +56,9 @@ def test_the_scene_stands_alone_and_puts_the_arm_at_the_start(
     assert any(w.startswith("cupboard_ceiling_") for w in walls) == (kind == "compartments")
 
 
-def test_an_unreachable_goal_names_the_nearest_reachable_point(tmp_path: Path, capsys) -> None:
+def test_an_unreachable_goal_names_the_nearest_reachable_point(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
     goals = tmp_path / "goals.csv"
     goals.write_text("name,x,y,z\nnear,0.865,0,0.3\nfar,1.6,0,0.3\n")
     out = tmp_path / "s.xml"
@@ -95,7 +97,7 @@ def test_start_defaults_to_the_guides_common_start_and_transform_moves_both(
                                atol=0.02)  # fmt: skip
 
 
-def test_bad_scene_inputs_are_one_line(tmp_path: Path, capsys) -> None:
+def test_bad_scene_inputs_are_one_line(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = ["--out", str(tmp_path / "s.xml")]
     good = tmp_path / "goals.csv"
     good.write_text("name,x,y,z\na,0.865,0,0.3\n")

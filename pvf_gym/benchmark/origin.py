@@ -61,4 +61,3 @@ def dependency_origin(tb: TracebackType | None) -> tuple[str, str] | None:
     dependency = ".".join(called.split(".")[:2]) or "a dependency"
     name = getattr(code, "co_qualname", code.co_name)
     return f"{name} ({module}, line {line})", dependency
-

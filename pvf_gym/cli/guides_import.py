@@ -92,7 +92,9 @@ def import_command(args: argparse.Namespace) -> int:
         print(note)
     starts, _, _ = library.evaluate(np.zeros(len(library)))
     ends, _, _ = library.evaluate(np.ones(len(library)))
-    print(f"{count(len(library), 'guide')} from {count(len(args.files), f'{fmt} file')} → {args.out}")
+    print(
+        f"{count(len(library), 'guide')} from {count(len(args.files), f'{fmt} file')} → {args.out}"
+    )
     for name, gmm, a, b in zip(library.names, library.gmms, starts, ends, strict=True):
         print(f"  {name}: K = {gmm.n_components}, start {np.round(a, 3).tolist()}, "
               f"end {np.round(b, 3).tolist()} m")  # fmt: skip
@@ -152,7 +154,9 @@ def check_command(args: argparse.Namespace) -> int:
         goal, dist = nearest_goal(end, goals)
         ok = dist <= GOAL_MATCH_DISTANCE
         off += not ok
-        verdict = "at its goal" if ok else f"NOT at a goal (more than {100 * GOAL_MATCH_DISTANCE:.0f} cm)"
+        verdict = (
+            "at its goal" if ok else f"NOT at a goal (more than {100 * GOAL_MATCH_DISTANCE:.0f} cm)"
+        )
         print(f"  {name}: ends {100 * dist:.1f} cm from goal_{goal}: {verdict}")
     n = len(library.names)
     print(f"{n - off} of {count(n, 'guide')} end at a goal of {xml.name}")

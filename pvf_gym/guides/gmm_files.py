@@ -75,7 +75,11 @@ def _checked_priors(priors: FloatArray, where: str) -> tuple[FloatArray, str | N
 
 
 def _mixture(
-    path: Path, priors: FloatArray, means: FloatArray, covs: FloatArray, where: str,
+    path: Path,
+    priors: FloatArray,
+    means: FloatArray,
+    covs: FloatArray,
+    where: str,
     cov_where: list[str],
 ) -> ImportedGMM:
     """Validate and build the GMM; ``where`` locates the priors, ``cov_where[k]`` covariance k."""
@@ -124,7 +128,9 @@ def read_graiola(path: str | Path) -> ImportedGMM:
     head = numbers(0, 4, "the header 'K D 0 0'")
     k, d = head[0], head[1]
     if k != int(k) or k < 1 or d != int(d):
-        raise GMMFileError(f"{path}: line {rows[0][0]}: header 'K D 0 0' needs integers K >= 1 and D")
+        raise GMMFileError(
+            f"{path}: line {rows[0][0]}: header 'K D 0 0' needs integers K >= 1 and D"
+        )
     k, d = int(k), int(d)
     if d != POSITION_DIMS:
         raise GMMFileError(
@@ -141,7 +147,9 @@ def read_graiola(path: str | Path) -> ImportedGMM:
         priors[c] = numbers(j, n, f"component {c}'s line 'prior 0 0 0'")[0]
         means[c] = numbers(j + 1, n, f"component {c}'s mean (phase x y z)")
         first = rows[min(j + 2, len(rows) - 1)][0]
-        covs[c] = [numbers(j + 2 + r, n, f"row {r} of component {c}'s covariance") for r in range(n)]
+        covs[c] = [
+            numbers(j + 2 + r, n, f"row {r} of component {c}'s covariance") for r in range(n)
+        ]
         cov_where.append(f"{path}: lines {first}-{rows[j + 1 + n][0]}")
         j += 2 + n
     if j < len(rows):

@@ -172,8 +172,12 @@ def _inline_arm(root: ET.Element, folder: Path) -> None:
 
 
 def _scene_tree(
-    arm: str, goals: Mapping[str, FloatArray], kind: str, start: FloatArray,
-    places: Mapping[str, FloatArray], home: FloatArray | None,
+    arm: str,
+    goals: Mapping[str, FloatArray],
+    kind: str,
+    start: FloatArray,
+    places: Mapping[str, FloatArray],
+    home: FloatArray | None,
 ) -> ET.ElementTree:
     """The arm's shipped scene with its cupboard and task sites replaced (module docstring)."""
     template = asset_path(ARMS[arm])
@@ -185,8 +189,10 @@ def _scene_tree(
     _inline_arm(root, template.parent)
     for element in list(world):
         name = element.attrib.get("name", "")
-        if element.tag == "body" and name == "cupboard" or (
-            element.tag == "site" and (name == "start" or name.startswith(("goal_", "place_")))
+        if (
+            element.tag == "body"
+            and name == "cupboard"
+            or (element.tag == "site" and (name == "start" or name.startswith(("goal_", "place_"))))
         ):
             world.remove(element)
     floor = world.find("geom[@name='floor']")
@@ -196,7 +202,9 @@ def _scene_tree(
         ET.SubElement(body, "geom", name=box.name, pos=_fmt(box.centre), size=_fmt(box.half))
     ET.SubElement(world, "site", name="start", attrib={"class": "marker"}, pos=_fmt(start))
     for name, goal in goals.items():
-        ET.SubElement(world, "site", name=f"goal_{name}", attrib={"class": "marker"}, pos=_fmt(goal))
+        ET.SubElement(
+            world, "site", name=f"goal_{name}", attrib={"class": "marker"}, pos=_fmt(goal)
+        )
     for name, place in places.items():
         ET.SubElement(world, "site", name=f"place_{name}", attrib={"class": "marker"},
                       pos=_fmt(place), group="2", rgba="0.1 0.8 0.2 0.35", size="0.02")  # fmt: skip

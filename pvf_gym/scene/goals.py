@@ -49,7 +49,9 @@ def read_goals(path: str | Path) -> dict[str, FloatArray]:
             raise ValueError(f"{path}: line {lineno}: expected name,x,y,z with x, y, z finite "
                              f"numbers in metres, got {','.join(row)!r}")  # fmt: skip
         if not name or any(c.isspace() for c in name):
-            raise ValueError(f"{path}: line {lineno}: goal name {name!r} must be non-empty, without spaces")
+            raise ValueError(
+                f"{path}: line {lineno}: goal name {name!r} must be non-empty, without spaces"
+            )
         if name in goals:
             raise ValueError(f"{path}: line {lineno}: goal {name!r} given twice")
         goals[name] = point
