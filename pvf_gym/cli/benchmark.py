@@ -245,11 +245,15 @@ def operator_specs(
 
     ``change_of_mind`` applies to the people of ``population`` only.
     """
-    entries = [e.strip() for e in text.split(",") if e.strip()]
-    if not entries:
+    entries = [e.strip() for e in text.split(",")]
+    if not any(entries):
         raise ValueError(
             "--operators is empty; give 'population', NAME[,NAME...] or MODULE:FACTORY"
         )
+    if not all(entries):
+        k = entries.index("") + 1
+        raise ValueError(f"--operators {text!r}: entry {k} is empty; separate the entries "
+                         "by single commas, e.g. 'population,ppo'")  # fmt: skip
     specs: list[OperatorSpec] = []
     for entry in entries:
         if entry == "population":
@@ -490,6 +494,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run(args: argparse.Namespace) -> int:
     """:func:`run`'s body."""
+    from pvf_gym.benchmark.leaderboard import scene_label, write_leaderboard
     from pvf_gym.benchmark.outputs import write_outputs
     from pvf_gym.benchmark.runner import write_json
 
@@ -581,7 +586,8 @@ def _run(args: argparse.Namespace) -> int:
         groups = reliance_groups(rated, operator_groups(specs))
     for env_id, folder in folders.items():
         tasks = designs[env_id][0]
-        scene = f" on {env_id}" if len(env_ids) > 1 else ""
+        named = scene_label(env_id, env_kwargs)
+        scene = f" on {named}" if len(env_ids) > 1 or named != env_id else ""
         title = (
             f"pvf benchmark{scene}: {_count(len(specs), 'operator')} × {_count(len(tasks), 'task')} × "
             f"{_count(len(modes), 'mode')} × {_count(args.episodes, 'episode')}"
@@ -591,9 +597,9 @@ def _run(args: argparse.Namespace) -> int:
         )
         if len(env_ids) == 1:
             print(table)
-    from pvf_gym.benchmark.leaderboard import write_leaderboard
 
-    board = write_leaderboard(out / "leaderboard.md", folders, methods, command_line())
+    labelled = {scene_label(e, env_kwargs): folder for e, folder in folders.items()}
+    board = write_leaderboard(out / "leaderboard.md", labelled, methods, command_line())
     if len(env_ids) > 1 or len(methods) > 1:
         print(board)
     workers = (
