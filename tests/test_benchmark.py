@@ -129,7 +129,7 @@ def test_measures_on_a_hand_made_episode() -> None:
     log = _log(
         [0.5, 0.01, 0.03, 0.02, 0.0],
         [[0, 0, 0], [3, 4, 0], [0, 0, 10], [6, 8, 0], [0, 0, 0]],
-        [0.5, 0.95, 0.8, 0.91, 0.99],
+        [0.5, 0.95, 0.3, 0.91, 0.99],
     )
     m = episode_measures(log, "multi")
     assert m["time_s"] == pytest.approx(0.08)
@@ -138,12 +138,13 @@ def test_measures_on_a_hand_made_episode() -> None:
     # (5 + 10 + 10 + 0) N x 0.02 s
     assert m["effort_Ns"] == pytest.approx(0.5)
     assert effort(np.array([[9.0, 9, 9], [0, 3, 4]]), 0.1) == pytest.approx(0.5)
-    # Above 0.9 for good from row 3 (t = 0.06 s); the first crossing at 0.02 s does not hold.
+    # The intended guide holds the larger weight for good from row 3 (t = 0.06 s): row 0 is a
+    # tie, and the hold from row 1 is lost at row 2 (0.3 against 0.7).
     assert m["recognition_s"] == pytest.approx(0.06)
     assert m["collided"] and m["n_collisions"] == 2
     assert episode_measures(log, "single")["recognition_s"] is None
-    assert recognition_time(np.array([0.95, 0.97, 0.5]), 0.02) is None
-    assert recognition_time(np.array([0.95, 0.97]), 0.02) == pytest.approx(0.02)
+    assert recognition_time(np.array([True, True, False]), 0.02) is None
+    assert recognition_time(np.array([True, True]), 0.02) == pytest.approx(0.02)
 
 
 def test_statistics_helpers_against_hand_values() -> None:

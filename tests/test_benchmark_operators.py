@@ -13,7 +13,7 @@ import pytest
 from numpy.typing import NDArray
 
 from pvf_gym.benchmark import Operator
-from pvf_gym.benchmark.measures import motion_onset, recognition_time
+from pvf_gym.benchmark.measures import holding, motion_onset, recognition_time
 from pvf_gym.benchmark.mixed import fit_measure, mixed_models
 from pvf_gym.benchmark.outputs import split_by_group
 from pvf_gym.cli import main
@@ -211,14 +211,24 @@ def test_motion_onset_is_the_first_fast_or_pushed_step() -> None:
 
 def test_recognition_is_timed_from_the_motion_and_never_zero_at_reset() -> None:
     dt = 0.02
-    # Already above 0.9 at reset and all along: recognised with the first moving step.
-    assert recognition_time(np.full(6, 0.99), dt, onset=1) == pytest.approx(dt)
+    # Holding the weight at reset and all along: recognised with the first moving step.
+    assert recognition_time(np.full(6, True), dt, onset=1) == pytest.approx(dt)
     # An operator who waits 3 steps is not charged for the wait.
-    p = np.array([0.5, 0.5, 0.5, 0.5, 0.6, 0.95, 0.97])
-    assert recognition_time(p, dt, onset=4) == pytest.approx(2 * dt)
-    assert recognition_time(p, dt, onset=1) == pytest.approx(5 * dt)
-    assert recognition_time(p, dt, onset=None) is None
-    assert recognition_time(np.array([0.95, 0.5]), dt, onset=1) is None
+    h = np.array([False, False, False, False, False, True, True])
+    assert recognition_time(h, dt, onset=4) == pytest.approx(2 * dt)
+    assert recognition_time(h, dt, onset=1) == pytest.approx(5 * dt)
+    assert recognition_time(h, dt, onset=None) is None
+    assert recognition_time(np.array([True, False]), dt, onset=1) is None
+
+
+def test_recognised_is_holding_the_largest_applied_weight_for_every_method() -> None:
+    """Recognition reads the applied weights, not a method's own intent estimate: a method
+    whose estimate never passes 0.9 but whose weights favour the intended guide is recognised."""
+    weights = np.array([[0.5, 0.5], [0.4, 0.6], [0.3, 0.7], [0.45, 0.55], [0.0, 0.3]])
+    held = holding(weights, np.array([1, 1, 1, 1, 1]))
+    assert held.tolist() == [False, True, True, True, True]  # a tie holds for nobody
+    assert recognition_time(held, 0.02, onset=1) == pytest.approx(0.02)
+    assert holding(weights, np.array([0, 0, 0, 0, 1])).tolist() == [False] * 4 + [True]
 
 
 def test_by_auto_splits_only_when_operators_form_several_groups() -> None:

@@ -25,6 +25,7 @@ from typing import Any
 
 import numpy as np
 
+from pvf_gym.benchmark.values import parse_query
 from pvf_gym.control import ASSISTANCE_MODES
 
 # Env kwargs the benchmark sets itself, with the reason a user may not: the design's
@@ -200,18 +201,35 @@ def available_methods() -> tuple[str, ...]:
     return tuple(assist.available())
 
 
+def method_entry(label: str) -> tuple[str, dict[str, Any]]:
+    """A ``--methods`` entry ``NAME[?KEY=VALUE&...]`` as (the method, its own parameters).
+
+    The entry itself is the method's label in the design, ``episodes.csv`` and the reports,
+    so two entries of one method with different parameters are two arms of the comparison
+    (``escape,escape?escape_factor=50``). The parameters are the env's
+    ``assistance_params`` for that method alone (:func:`make_kwargs`).
+    """
+    name, mark, query = label.partition("?")
+    where = f"--methods entry {label!r}"
+    if mark and not query.strip("&"):
+        raise ValueError(f"{where}: nothing after '?'; write NAME?KEY=VALUE&KEY=VALUE")
+    return name.strip(), parse_query(query, where, "method parameter")
+
+
 def check_methods(methods: tuple[str, ...]) -> tuple[str, ...]:
     """``methods`` if each is a registered name or ``MODULE:FACTORY``; else a ValueError.
 
-    A ``MODULE:FACTORY`` is imported (by the env) with the current folder on ``sys.path``,
-    as an operator factory is (:func:`add_cwd_to_path`).
+    Each may carry its own parameters (:func:`method_entry`). A ``MODULE:FACTORY`` is
+    imported (by the env) with the current folder on ``sys.path``, as an operator factory
+    is (:func:`add_cwd_to_path`).
     """
     valid = available_methods()
-    if any(":" in m for m in methods):
+    names = [method_entry(m)[0] for m in methods]
+    if any(":" in n for n in names):
         add_cwd_to_path()
     if not methods:
         raise ValueError(f"no --methods given; valid: {', '.join(valid)} or MODULE:FACTORY")
-    bad = [m for m in methods if m not in valid and ":" not in m]
+    bad = [m for m, n in zip(methods, names, strict=True) if n not in valid and ":" not in n]
     if bad:
         raise ValueError(f"unknown --methods {bad}; valid: {', '.join(valid)} or MODULE:FACTORY")
     if len(set(methods)) != len(methods):
@@ -234,13 +252,19 @@ def make_kwargs(env_kwargs: Mapping[str, Any], mode: str, method: str) -> dict[s
 
     The method and its ``assistance_params`` apply to "multi" only, so the other modes
     are built without them (the same env whatever methods the run compares); the default
-    method is not passed, so an env's default is what "paper" means.
+    method is not passed, so an env's default is what "paper" means. A method's own
+    parameters (``escape?escape_factor=50``, :func:`method_entry`) update the run's
+    ``assistance_params`` for that method only.
     """
     kwargs = {"assistance": mode, **env_kwargs}
     if mode != "multi":
         kwargs.pop("assistance_params", None)
-    elif method and method != DEFAULT_METHOD:
-        kwargs["assistance_method"] = method
+        return kwargs
+    name, params = method_entry(method) if method else ("", {})
+    if name and name != DEFAULT_METHOD:
+        kwargs["assistance_method"] = name
+    if params:
+        kwargs["assistance_params"] = {**(kwargs.get("assistance_params") or {}), **params}
     return kwargs
 
 

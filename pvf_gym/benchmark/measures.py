@@ -35,15 +35,17 @@ reset), and row t's force is the one held during step t. The *motion onset* is t
 step t >= 1 in which the operator moves the wrist: its speed over the step,
 ‖x_t − x_{t−1}‖ / dt, exceeds :data:`ONSET_SPEED` (2 cm/s), or its force ‖F_h,t‖ is not
 zero. That motion begins at (t_onset − 1)·dt, the start of the step. The guide counts as
-recognised at the first row t_r >= t_onset from which its probability stays above 0.9
-to the end, and ``recognition_s = (t_r − t_onset + 1)·dt``: the time from the start of
-the first motion to the first probability that has seen it and holds (row t's probability is that of the guide
-intended during step t). It is measured
+recognised at the first row t_r >= t_onset from which it holds the largest applied weight
+(``info["guide_weights"]``: the weights the method applies, whatever its own intent
+estimate) to the end, and ``recognition_s = (t_r − t_onset + 1)·dt``: the time from the
+start of the first motion to the first weights that have seen it and hold (row t's weights
+are compared with the guide intended during step t). One definition of "recognised" for
+every method, the same as ``recognised``: an episode has a recognition time exactly when
+the intended guide holds the weight at the end (and the operator moved). It is measured
 from the motion rather than from reset so that an operator who waits before moving is
-not charged for waiting, and it is at least one step (20 ms) because no probability can
-have reacted to a motion before the step that made it: when the intended guide is
-already above 0.9 at reset (the prior of the guides' start points favours it, as for the
-lower shelf), the value says "recognised as soon as the motion started", not 0 s.
+not charged for waiting, and it is at least one step (20 ms) because no weight can have
+reacted to a motion before the step that made it: when the intended guide already holds
+the weight at reset, the value says "recognised as soon as the motion started", not 0 s.
 """
 
 from __future__ import annotations
@@ -55,7 +57,6 @@ from numpy.typing import NDArray
 
 from pvf_gym.benchmark.episode import EpisodeLog
 
-RECOGNITION_THRESHOLD = 0.9
 ONSET_SPEED = 0.02
 """Wrist speed in m/s above which the operator counts as moving (motion onset)."""
 
@@ -110,21 +111,31 @@ def motion_onset(
     return None if moving.size == 0 else int(moving[0]) + 1
 
 
+def holding(weights: NDArray[np.float64], intended: NDArray[np.int64]) -> NDArray[np.bool_]:
+    """Row t: whether the intended guide alone holds the largest applied weight (:func:`holder`).
+
+    ``weights`` (T+1, N) are the applied weights after each step (``info["guide_weights"]``,
+    every method's own, after the energy tank), ``intended[t]`` the intended guide then.
+    """
+    return np.array([holder(w) == int(i) for w, i in zip(weights, intended, strict=True)])
+
+
 def recognition_time(
-    probabilities: NDArray[np.float64], dt: float, onset: int | None = 1
+    holds: NDArray[np.bool_], dt: float, onset: int | None = 1
 ) -> float | None:
     """Time from the start of the motion to recognition (module docstring); None if none.
 
-    Row t of ``probabilities`` is the intended guide's probability after step t;
-    ``onset`` is the motion onset step (:func:`motion_onset`), None if there was none.
+    Row t of ``holds`` says whether the intended guide holds the largest applied weight
+    after step t (:func:`holding`); ``onset`` is the motion onset step
+    (:func:`motion_onset`), None if there was none. Recognised means holding it at the
+    end, the one definition the report uses for every method.
     """
-    if onset is None or onset >= len(probabilities):
+    if onset is None or onset >= len(holds):
         return None
-    above = probabilities > RECOGNITION_THRESHOLD
-    if not above[-1]:
+    if not holds[-1]:
         return None
-    below = np.nonzero(~above)[0]
-    first_hold = 0 if below.size == 0 else int(below[-1]) + 1
+    lost = np.nonzero(~holds)[0]
+    first_hold = 0 if lost.size == 0 else int(lost[-1]) + 1
     return (max(first_hold, onset) - onset + 1) * dt
 
 
@@ -204,7 +215,7 @@ def episode_measures(log: EpisodeLog, mode: str) -> dict[str, Any]:
     recognition = recognised = None
     if mode == "multi":
         recognition = recognition_time(
-            log.probabilities[np.arange(len(intended)), intended],
+            holding(log.weights, intended),
             log.dt,
             motion_onset(log.positions, log.operator_forces, log.dt),
         )

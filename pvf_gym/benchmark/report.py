@@ -157,9 +157,9 @@ def main_table_lines(summary: dict[str, Any], title: str) -> list[str]:
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
     n = {t: {m: groups[t][m]["time_s"]["n"] for m in modes if m in groups[t]} for t in tasks}
     lines += ["", f"Episodes per cell: {n}. The recognition time is the mean over the "
-              "recognised episodes only (those whose intended guide's probability stays above "
-              "0.9 to the end); the fraction beside it is how many of the cell's episodes "
-              "that is.", ""]  # fmt: skip
+              "recognised episodes only (those whose intended guide holds the largest applied "
+              "weight from then to the end, for every method); the fraction beside it is how "
+              "many of the cell's episodes that is.", ""]  # fmt: skip
     return lines
 
 

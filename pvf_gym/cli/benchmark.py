@@ -5,7 +5,6 @@ from __future__ import annotations
 import argparse
 import datetime as dt
 import json
-import math
 import os
 import sys
 import time
@@ -31,11 +30,22 @@ from pvf_gym.benchmark.design import (
     scene_folders,
 )
 from pvf_gym.benchmark.runner import DEFAULT_BATCH
+from pvf_gym.benchmark.values import EnvKwargError, parse_query, parse_value
 from pvf_gym.benchmark.worker import EpisodeError
 from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
 
 DEFAULT_OPERATORS = "population,ppo,sac"
+METHODS_OPERATORS = "population"
+"""The operators of a comparison of methods (``--methods`` beyond the default): the people."""
+
+
+def resolve_operators(operators: str | None, methods: Sequence[str]) -> str:
+    """``--operators`` as given, else :data:`METHODS_OPERATORS` when ``methods`` are more than
+    the default one, else :data:`DEFAULT_OPERATORS`."""
+    if operators is not None:
+        return operators
+    return DEFAULT_OPERATORS if tuple(methods) == (DEFAULT_METHOD,) else METHODS_OPERATORS
 """The calibrated scripted population and the two operators trained across modes."""
 
 
@@ -47,19 +57,27 @@ def _count(n: int, noun: str) -> str:
 def add_parser(sub: Any) -> None:
     """Register the ``benchmark`` subcommand."""
     p = sub.add_parser("benchmark", help="three-mode comparison: table, figure, statistics")
-    add_design_arguments(p, DEFAULT_OPERATORS)
+    add_design_arguments(p, DEFAULT_OPERATORS, METHODS_OPERATORS)
     p.add_argument("--verbose", action="store_true",
                    help="print all of table.md (paired comparisons, mixed models, verdicts); "
                    "by default only the main table and where the files are")  # fmt: skip
     p.set_defaults(func=run)
 
 
-def add_design_arguments(p: argparse.ArgumentParser, default_operators: str) -> None:
-    """The flags that make a design and run it, shared by ``pvf benchmark`` and ``pvf sweep``."""
+def add_design_arguments(
+    p: argparse.ArgumentParser, default_operators: str, methods_operators: str | None = None
+) -> None:
+    """The flags that make a design and run it, shared by ``pvf benchmark`` and ``pvf sweep``.
+
+    ``methods_operators``: the operators when ``--methods`` names methods other than the
+    default and ``--operators`` is not given (:func:`resolve_operators`).
+    """
+    also = (f"; with --methods other than {DEFAULT_METHOD!r}: {methods_operators!r}, so a "
+            "comparison of methods ranks them for people") if methods_operators else ""  # fmt: skip
     p.add_argument(
         "--operators",
-        default=default_operators,
-        help=f"(default {default_operators!r}) "
+        default=None if methods_operators else default_operators,
+        help=f"(default {default_operators!r}{also}) "
         "comma-separated: 'population' (people with their own route, arm and reliance: "
         "agents.person), 'scripted' (the older scripted styles, agents.human), shipped "
         "trained operators by "
@@ -218,19 +236,7 @@ def factory_spec(entry: str) -> OperatorSpec:
     if not sep or ":" in name:
         name, factory = "", head
     name, factory = name.strip(), factory.strip()
-    kwargs: dict[str, Any] = {}
-    for token in (t for t in query.split("&") if t) if query else ():
-        key, eq, raw = token.partition("=")
-        if not eq or not key.strip():
-            raise ValueError(f"--operators {entry!r}: factory kwarg {token!r} must be KEY=VALUE")
-        if key.strip() in kwargs:
-            raise ValueError(f"--operators {entry!r}: factory kwarg {key.strip()!r} given twice")
-        try:
-            kwargs[key.strip()] = parse_value(raw)
-        except EnvKwargError as exc:
-            raise ValueError(f"--operators {entry!r}: {exc}") from exc
-    if query and not kwargs:
-        raise ValueError(f"--operators {entry!r}: nothing after '?'; write ?KEY=VALUE&KEY=VALUE")
+    kwargs = parse_query(query, f"--operators {entry!r}", "factory kwarg")
     resolve_factory(factory)
     if sep and not name:
         raise ValueError(f"--operators {entry!r}: empty NAME before '='")
@@ -286,38 +292,6 @@ def resolve_by(by: str, specs: Sequence[OperatorSpec]) -> str:
     if by != "auto":
         return by
     return "operator" if len(set(operator_groups(specs).values())) > 1 else "pooled"
-
-
-class EnvKwargError(ValueError):
-    """A bad ``--env-kwarg``: reported on one line with exit status 2, like a usage error."""
-
-
-def parse_value(text: str) -> Any:
-    """A ``--env-kwarg`` value as a user means it: bool, None, int, float, else the string.
-
-    ``true``/``false`` (any case) are booleans and ``none``/``null`` None, as a shell user
-    writes them; a value in matching single or double quotes stays a string, so
-    ``guides='7'`` can name a file called 7. Non-finite floats are refused: design.json
-    holds strict JSON, and no env option means NaN.
-    """
-    if len(text) >= 2 and text[0] == text[-1] and text[0] in "'\"":
-        return text[1:-1]
-    lowered = text.strip().lower()
-    if lowered in ("true", "false"):
-        return lowered == "true"
-    if lowered in ("none", "null"):
-        return None
-    try:
-        return int(text)
-    except ValueError:
-        pass
-    try:
-        number = float(text)
-    except ValueError:
-        return text
-    if not math.isfinite(number):
-        raise EnvKwargError(f"--env-kwarg value {text!r} is not a finite number")
-    return number
 
 
 def parse_env_kwargs(tokens: Sequence[str]) -> dict[str, Any]:
@@ -495,6 +469,7 @@ def _run(args: argparse.Namespace) -> int:
     try:
         modes = check_counts_and_modes(args)
         methods, env_ids = check_methods_and_scenes(args)
+        args.operators = resolve_operators(args.operators, methods)
         specs = operator_specs(args.operators, args.users, args.seed,
                                check_change_of_mind(args.change_of_mind))  # fmt: skip
         env_kwargs = parse_env_kwargs(args.env_kwarg)
