@@ -61,17 +61,20 @@ def test_trap_measures_against_hand_computation() -> None:
     assert m["disagreement_Ns"] == pytest.approx(2.3)
     # The end: "a" holds the largest weight, but the person now wants "c".
     assert m["final_guide"] == "a" and m["recognised"] is False
-    # Recognition follows the intent: a's probability, then c's: 0.5, 0.95, 0.5, 0.95, 0.97.
-    # Above 0.9 for good from row 3, motion from step 1: (3 - 1 + 1) × 0.1 s.
-    assert m["recognition_s"] == pytest.approx(0.3)
+    # One definition of recognised: the intended guide holds the largest applied weight at
+    # the end. It does not ("a" holds it, "c" is wanted), so there is no recognition time,
+    # whatever the probabilities (c's ends at 0.97).
+    assert m["recognition_s"] is None
 
 
 def test_without_an_intent_the_task_is_intended_throughout() -> None:
     log = _mind_changer_log()
     log.intents = None
     m = episode_measures(log, "multi")
-    assert m["recognition_s"] is None  # a's probability ends at 0.01
     assert m["recognised"] is True  # "a" holds the weight at the end
+    # ... from row 4 on (row 3: c holds it), the motion from step 1: (4 - 1 + 1) × 0.1 s,
+    # though a's probability ends at 0.01: the weights decide, for every method.
+    assert m["recognition_s"] == pytest.approx(0.4)
     # Steps 1 (b 0.7) and 3 (c 0.6) now hold the wrong guide.
     assert m["wrong_guide_s"] == pytest.approx(0.2)
     assert episode_measures(log, "single")["recognised"] is None

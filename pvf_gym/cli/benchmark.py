@@ -42,8 +42,8 @@ METHODS_OPERATORS = "population"
 
 
 def resolve_operators(operators: str | None, methods: Sequence[str]) -> str:
-    """``--operators`` as given, else :data:`METHODS_OPERATORS` when ``methods`` are more than
-    the default one, else :data:`DEFAULT_OPERATORS`."""
+    """``--operators`` as given, else ``METHODS_OPERATORS`` (the people) when ``methods``
+    are more than the default one, else ``DEFAULT_OPERATORS``."""
     if operators is not None:
         return operators
     return DEFAULT_OPERATORS if tuple(methods) == (DEFAULT_METHOD,) else METHODS_OPERATORS
