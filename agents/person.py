@@ -22,7 +22,7 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
   ``arm_stiffness`` (200-1000 N/m during reaching: Mussa-Ivaldi, Hogan & Bizzi, J.
   Neurosci. 1985; Burdet et al., Nature 2001) and D_h from ``arm_damping_ratio``
   (:func:`arm_damping`); signal-dependent noise of s.d. ``signal_noise`` × ‖F‖ (Harris &
-  Wolpert, Nature 1998); the force saturates at ``max_force`` (20-35 N).
+  Wolpert, Nature 1998); the force saturates at ``comfort_force`` (20-35 N).
 * **Delay.** Muscle viscoelasticity acts at once; everything voluntary sees the world
   ``delay`` late (visual feedback, 100-200 ms): the start of the reach, yielding to the
   guide, the decision to correct, and acting on a change of mind.
@@ -57,6 +57,7 @@ the scene.
 from __future__ import annotations
 
 import math
+import zlib
 from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, fields, replace
 from typing import Any
@@ -78,7 +79,7 @@ RANGES: dict[str, Range] = {
     "reliance": (0.0, 1.0),
     "speed": (0.05, 1.0),
     "delay": (0.10, 0.20),
-    "max_force": (20.0, 35.0),
+    "comfort_force": (20.0, 35.0),
     "change_of_mind": (0.0, 1.0),
     "route_scatter": (0.0, 0.05),
     "route_bow": (0.0, 0.15),
@@ -151,7 +152,9 @@ class PersonParams:
             to 1 (follows the guide) (Abbink, Mulder & Boer 2012).
         speed: mean hand speed along the planned route, m/s (0.05-1.0).
         delay: latency of everything voluntary, s (100-200 ms visual feedback delay).
-        max_force: the largest force the person applies, N (20-35 N).
+        comfort_force: the largest force the person applies, N (20-35 N: people guiding a
+            robot's wrist push 10-40 N). Named apart from the env's ``max_force`` (the
+            newtons of action 1), which is another fact.
         change_of_mind: probability per episode that the person first intends another task
             and switches to the episode's own on the way (0-1).
         route_scatter: s.d. of the via points' placement, per episode, and of the person's
@@ -166,7 +169,7 @@ class PersonParams:
     reliance: float = 0.5
     speed: float = 0.25
     delay: float = 0.15
-    max_force: float = 28.0
+    comfort_force: float = 28.0
     change_of_mind: float = 0.0
     route_scatter: float = 0.01
     route_bow: float = 0.03
@@ -313,19 +316,32 @@ def draw_params(
 ) -> PersonParams:
     """A person: the ``given`` values (checked), the rest drawn uniformly from ``ranges``.
 
-    Draws are taken for every parameter in :data:`PARAM_NAMES` order whether given or not,
-    so fixing one parameter leaves the others of the same seed unchanged.
+    Each parameter is drawn by name from a stream of its own (:func:`param_stream`), keyed
+    by one root number taken from ``rng``: fixing one parameter leaves the others of the
+    same seed unchanged, and adding a parameter to the model changes no existing person.
     """
     given = dict(given or {})
     for name in given:
         if name not in RANGES:
             raise ValueError(f"unknown person parameter {name!r}; valid: {', '.join(RANGES)}")
     draw = {**DRAW_RANGES, **(ranges or {})}
+    root = int(rng.integers(2**63))
     values: dict[str, float] = {}
     for name in PARAM_NAMES:
-        drawn = float(rng.uniform(*draw[name]))
-        values[name] = check_param(name, given[name]) if name in given else drawn
+        if name in given:
+            values[name] = check_param(name, given[name])
+        else:
+            values[name] = float(param_stream(root, name).uniform(*draw[name]))
     return PersonParams(**values)
+
+
+def param_stream(root: int, name: str) -> np.random.Generator:
+    """The generator of parameter ``name`` of the person whose root number is ``root``.
+
+    Keyed by the CRC-32 of the name, a fixed function of its text (Python's ``hash`` of a
+    str changes from run to run).
+    """
+    return np.random.default_rng([root, zlib.crc32(name.encode("utf-8"))])
 
 
 class Person(BoundOperator):
@@ -656,7 +672,7 @@ class Person(BoundOperator):
         force = impedance_force(p.arm_stiffness, p.arm_damping, self._planned_point, plan[:, 6:9],
                                 now[:, OBS_WRIST], now[:, OBS_VELOCITY])  # fmt: skip
         force += signal_dependent_noise(self._noise_flat[self._cursor], force, p.signal_noise)
-        force = saturate(force, p.max_force)
+        force = saturate(force, p.comfort_force)
         self._steps = steps + 1
         self._cursor += 1
         self._refill_in -= 1
@@ -745,7 +761,7 @@ def make_person(
     """A person with the given parameters; any left out are drawn from their ranges with ``seed``.
 
     ``params`` are named as in :class:`PersonParams` (``arm_stiffness``, ``arm_damping_ratio``,
-    ``reliance``, ``speed``, ``delay``, ``max_force``, ``change_of_mind``, ``route_scatter``,
+    ``reliance``, ``speed``, ``delay``, ``comfort_force``, ``change_of_mind``, ``route_scatter``,
     ``route_bow``, ``signal_noise``); a value outside its :data:`RANGES` entry is a
     ``ValueError`` naming it and its range. ``ranges`` replaces draw ranges (default: the
     shipped population's, :func:`default_ranges`). ``env``: bind the person to it now (else

@@ -437,7 +437,7 @@ def calibrate_people(args: argparse.Namespace, argv: Sequence[str] | None) -> in
             "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
             "paper": "Raiola et al., ISIC 2015, Fig. 4, unassisted column only",
             "task_mapping": dict(TASK_OF_SHELF),
-            "not_fitted": "arm_stiffness, arm_damping_ratio, reliance, delay, max_force, "
+            "not_fitted": "arm_stiffness, arm_damping_ratio, reliance, delay, comfort_force, "
             "signal_noise: drawn from their literature ranges; change_of_mind 0 (the paper's "
             "protocol)",
             "fitted_centres": {k: round(v, 6) for k, v in centres.items()},

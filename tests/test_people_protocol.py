@@ -142,3 +142,17 @@ def test_change_of_mind_is_a_design_factor_in_design_json(tmp_path: Path) -> Non
     assert bad.returncode == 2
     assert bad.stderr.strip().count("\n") == 0 and "--change-of-mind" in bad.stderr
     assert not (tmp_path / "bad").exists()
+
+
+def test_parameters_are_drawn_by_name_in_any_order(monkeypatch: Any) -> None:
+    """Each parameter is its own stream's draw, so neither the order of the fields nor a
+    parameter added to the model changes the others of a person."""
+    from agents import person as module
+
+    first = module.draw_params(np.random.default_rng(9), None, module.DRAW_RANGES)
+    root = int(np.random.default_rng(9).integers(2**63))
+    for name in module.PARAM_NAMES:
+        lo, hi = module.DRAW_RANGES[name]
+        assert getattr(first, name) == module.param_stream(root, name).uniform(lo, hi)
+    monkeypatch.setattr(module, "PARAM_NAMES", tuple(reversed(module.PARAM_NAMES)))
+    assert module.draw_params(np.random.default_rng(9), None, module.DRAW_RANGES) == first

@@ -95,7 +95,7 @@ def test_impedance_force_by_hand() -> None:
 
 def test_the_person_applies_the_impedance_force_on_the_current_state(env: Any) -> None:
     person = make_person(
-        seed=1, arm_stiffness=500.0, arm_damping_ratio=0.5, max_force=35.0, **QUIET
+        seed=1, arm_stiffness=500.0, arm_damping_ratio=0.5, comfort_force=35.0, **QUIET
     )
     person.bind(env)
     person.reset(seed=0)
