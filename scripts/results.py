@@ -81,7 +81,6 @@ RESULTS: tuple[Result, ...] = (
            table=f"{_runs('scene_three_shelves')}/table.md"),
     Result("leaderboard", ("pvf", "benchmark", "--methods", ",".join(assist.builtins()),
                            "--env-id", "pvf_gym/Cupboard-v0", "--env-id", "pvf_gym/Fork-v0",
-                           "--operators", "straight20=agents:StraightPushOperator?force_limit=20",
                            "--episodes", "3", "--workers", "2", "--out", _runs("leaderboard"),
                            "--no-progress"),
            table=f"{_runs('leaderboard')}/leaderboard.md"),
