@@ -178,10 +178,25 @@ def replace_between(text: str, begin: str, end: str, body: str) -> str:
     return f"{head}{begin}\n{body.strip()}\n{end}{tail}"
 
 
+def clear_output(command: Sequence[str]) -> None:
+    """Remove the folder a command's ``--out`` names under ``runs/results/``, if any.
+
+    ``pvf benchmark`` resumes a folder whose design matches, so a rerun after a change to
+    the people or the env would otherwise report the episodes of the last run, not new ones.
+    """
+    args = list(command)
+    if "--out" not in args or args.index("--out") + 1 >= len(args):
+        return
+    out = (ROOT / args[args.index("--out") + 1]).resolve()
+    if out.is_relative_to(RUNS.resolve()) and out.is_dir():
+        shutil.rmtree(out)
+
+
 def run(result: Result, fragments: Path = FRAGMENTS, images: Path = IMAGES) -> Path:
     """Run one result's command and write its fragment (and figures); returns the fragment."""
     where, commit = machine(), _commit()
     print(f"$ {shlex.join(result.command)}    [{where}]", flush=True)
+    clear_output(result.command)
     env = {**os.environ, **ONE_THREAD}
     done = subprocess.run(_argv(result.command), cwd=ROOT, env=env, text=True,
                           stdout=subprocess.PIPE)
