@@ -99,7 +99,7 @@ def check_env(
         env = gym.make(env_id, **make_kwargs(kwargs, mode, method))
     except (ValueError, TypeError, OSError) as exc:
         message = str(exc).split(" was raised from the environment creator")[0]
-        which = f" with assistance_method {method!r}" if method not in ("", DEFAULT_METHOD) else ""
+        which = f" with --methods entry {method!r}" if method not in ("", DEFAULT_METHOD) else ""
         raise ValueError(
             f"{env_id}{which} rejects the env kwargs {format_env_kwargs(kwargs)}: "
             + " ".join(message.split())
