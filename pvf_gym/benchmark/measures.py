@@ -214,12 +214,11 @@ def episode_measures(log: EpisodeLog, mode: str) -> dict[str, Any]:
     final = holder(log.weights[-1])
     recognition = recognised = None
     if mode == "multi":
+        holds = holding(log.weights, intended)
         recognition = recognition_time(
-            holding(log.weights, intended),
-            log.dt,
-            motion_onset(log.positions, log.operator_forces, log.dt),
+            holds, log.dt, motion_onset(log.positions, log.operator_forces, log.dt)
         )
-        recognised = final is not None and final == int(intended[-1])
+        recognised = bool(holds[-1])  # the same definition as the recognition time's
     return {
         "time_s": log.duration,
         "tracking_error_cm": mean_err,
