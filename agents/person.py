@@ -22,7 +22,11 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
   ``arm_stiffness`` (200-1000 N/m during reaching: Mussa-Ivaldi, Hogan & Bizzi, J.
   Neurosci. 1985; Burdet et al., Nature 2001) and D_h from ``arm_damping_ratio``
   (:func:`arm_damping`); signal-dependent noise of s.d. ``signal_noise`` × ‖F‖ (Harris &
-  Wolpert, Nature 1998); the force saturates at ``comfort_force`` (20-35 N).
+  Wolpert, Nature 1998); the reach's force saturates at ``comfort_force`` (20-35 N, what
+  people push when guiding a robot). Against a pull that leads away from where they are
+  going the arm co-contracts: its stiffness along the pull rises by ``cocontraction``
+  (:func:`cocontraction_force`; Burdet et al., Nature 2001), up to the person's
+  ``strength`` (50-125 N, half of a maximal one-handed push).
 * **Delay.** Muscle viscoelasticity acts at once; everything voluntary sees the world
   ``delay`` late (visual feedback, 100-200 ms): the start of the reach, yielding to the
   guide, the decision to correct, and acting on a change of mind.
@@ -32,7 +36,8 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
   ``max_force``), by the fraction r of the way that ends the arm's resistance to the pull
   (:func:`give_target`, :func:`yield_step`): r = 1 follows the guide fully, r = 0 holds the
   plan, and in between the arm holds its plan against the guide with the effective
-  stiffness (1 − r) K_h.
+  stiffness (1 − r) K_h. Nobody gives way to a pull that leads away from their goal
+  (:func:`agreement_with`; trust calibrated to what the automation does, Lee & See 2004).
 * **A change of mind** (``change_of_mind``, the probability per episode): the person first
   intends another of the env's tasks, and at a random time switches to the episode's own,
   re-planning the route from the planned point there.
@@ -79,7 +84,9 @@ RANGES: dict[str, Range] = {
     "reliance": (0.0, 1.0),
     "speed": (0.05, 1.0),
     "delay": (0.10, 0.20),
-    "comfort_force": (20.0, 35.0),
+    "comfort_force": (10.0, 40.0),
+    "strength": (10.0, 150.0),
+    "cocontraction": (1.0, 4.0),
     "change_of_mind": (0.0, 1.0),
     "route_scatter": (0.0, 0.05),
     "route_bow": (0.0, 0.15),
@@ -92,6 +99,9 @@ A value given to :func:`make_person` outside its range is a ``ValueError``."""
 DRAW_RANGES: dict[str, Range] = {
     **RANGES,
     "speed": (0.15, 0.35),
+    "comfort_force": (20.0, 35.0),
+    "strength": (50.0, 125.0),
+    "cocontraction": (2.0, 3.0),
     "change_of_mind": (0.0, 0.0),
     "route_scatter": (0.005, 0.02),
     "route_bow": (0.0, 0.06),
@@ -99,11 +109,11 @@ DRAW_RANGES: dict[str, Range] = {
 }
 """Built-in ranges a parameter left out is drawn from (uniformly), uncalibrated.
 
-K_h, r, the delay and the force limit are drawn from their literature ranges; nobody changes
-their mind (the paper's protocol: each user is told the episode's task;
-``pvf benchmark --change-of-mind P`` sets it for everyone); the route
-and speed ranges are what ``scripts/calibrate_population.py`` fits (the shipped
-``assets/population.json`` holds the fitted ones, used by :func:`make_people`)."""
+K_h, r, the delay, the strength and the co-contraction are drawn from their literature
+ranges; nobody changes their mind (the paper's protocol: each user is told the task of the
+episode, ``pvf benchmark --change-of-mind P`` sets it); the route and speed ranges are what
+``scripts/calibrate_population.py`` fits (the shipped ``assets/population.json`` holds the
+fitted ones, used by :func:`make_people`)."""
 
 ARM_MASS = 1.5
 """Effective endpoint mass of the human arm, kg (about 1-2 kg; Tsuji et al., Biol.
@@ -152,9 +162,22 @@ class PersonParams:
             to 1 (follows the guide) (Abbink, Mulder & Boer 2012).
         speed: mean hand speed along the planned route, m/s (0.05-1.0).
         delay: latency of everything voluntary, s (100-200 ms visual feedback delay).
-        comfort_force: the largest force the person applies, N (20-35 N: people guiding a
-            robot's wrist push 10-40 N). Named apart from the env's ``max_force`` (the
-            newtons of action 1), which is another fact.
+        comfort_force: the largest force the person puts into their own reach, N (10-40 N;
+            drawn from 20-35 N: people guiding a robot's wrist push 10-40 N). Reaching
+            minimises effort (Todorov & Jordan, Nat. Neurosci. 2002), so the arm's pull
+            along the plan saturates here.
+        strength: the largest force the person applies at the hand at all, N (10-150 N;
+            drawn from 50-125 N: half of the maximal voluntary one-handed push-pull force,
+            about 100-250 N standing, Das & Wang, Int. J. Occup. Saf. Ergon. 2004; an
+            effort of seconds at half of it is far inside its endurance, Rohmert 1960).
+            Only co-contraction against a pull away from the person's way reaches past
+            ``comfort_force`` (:func:`cocontraction_force`); an env whose ``max_force``
+            is lower clips the action per axis, as it clips any operator's.
+        cocontraction: how many times the arm's stiffness along a pull that leads away
+            from the goal rises above K_h (1-4; drawn from 2-3, uncalibrated): people
+            co-contract selectively along a disturbing direction (Burdet et al., Nature
+            2001; Kadiallah et al., J. Neurophysiol. 2011), and stiffness grows with the
+            force they produce (Tee et al., Biol. Cybern. 2004).
         change_of_mind: probability per episode that the person first intends another task
             and switches to the episode's own on the way (0-1).
         route_scatter: s.d. of the via points' placement, per episode, and of the person's
@@ -170,6 +193,8 @@ class PersonParams:
     speed: float = 0.25
     delay: float = 0.15
     comfort_force: float = 28.0
+    strength: float = 80.0
+    cocontraction: float = 2.5
     change_of_mind: float = 0.0
     route_scatter: float = 0.01
     route_bow: float = 0.03
@@ -239,8 +264,36 @@ def impedance_force(
     return stiffness * (x_plan - x) + damping * (v_plan - v)
 
 
+def heading(plan_velocity: FloatArray, wrist: FloatArray, goal: FloatArray) -> FloatArray:
+    """The unit direction the person means to move in now, (..., 3).
+
+    Where their own plan goes next (the planned velocity's direction): the next stretch of
+    the route toward the goal, which may first lead out of a compartment or around a wall;
+    the straight direction to the goal while the plan is at rest (before the reach starts
+    and after it ends).
+    """
+    speed = norm3(plan_velocity)
+    moving = (speed > RESTING_SPEED)[..., None]
+    to_goal = goal - wrist
+    direction = np.where(moving, plan_velocity, to_goal)
+    return direction / np.maximum(norm3(direction), 1e-9)[..., None]
+
+
+def agreement_with(felt: FloatArray, direction: FloatArray) -> FloatArray:
+    """û·ĥ: how far the felt pull points the way the person means to go, in [-1, 1] (0 with no pull).
+
+    û = F_a / ‖F_a‖ is where the assistance pulls and ĥ the person's :func:`heading`. A
+    person judges the guidance by whether it takes them where they want to go (trust
+    calibrated to the automation's behaviour, Lee & See, Human Factors 2004); they neither
+    read the guides nor know which one pulls. Arrays (..., 3) → (...).
+    """
+    norm = norm3(felt)
+    u = felt / np.maximum(norm, 1e-9)[..., None]
+    return dot3(u, direction) * (norm > 1e-9)
+
+
 def give_target(
-    felt: FloatArray, plan: FloatArray, wrist: FloatArray, reliance: float
+    felt: FloatArray, plan: FloatArray, wrist: FloatArray, reliance: float, agreement: FloatArray
 ) -> FloatArray:
     """Where the planned point goes to give way to the felt force, as an offset from it, m.
 
@@ -251,12 +304,66 @@ def give_target(
     r of that: r max(d, 0) û. r = 1 yields fully, r = 0 holds the plan; in between the arm
     holds its plan against the guide with the effective stiffness (1 − r) K_h. After the
     reliance gain of haptic shared control driver models (Abbink, Mulder & Boer 2012).
-    Zero with no felt force. Arrays (..., 3), one give per row.
+
+    A person gives way only to a pull that does not lead away from their goal
+    (``agreement`` = :func:`agreement_with` >= 0): guidance that takes them elsewhere loses
+    their trust (Lee & See 2004), and people correct the deviations that threaten the task
+    goal while leaving the others be (the minimal intervention principle, Todorov & Jordan,
+    Nat. Neurosci. 2002). Zero with no felt force. Arrays (..., 3), one give per row.
     """
     norm = norm3(felt)
     u = felt / np.maximum(norm, 1e-9)[..., None]
-    along = reliance * np.maximum(dot3(u, wrist - plan), 0.0) * (norm > 1e-9)
+    along = reliance * np.maximum(dot3(u, wrist - plan), 0.0) * (norm > 1e-9) * (agreement >= 0.0)
     return along[..., None] * u
+
+
+def cocontraction_force(
+    stiffness: float,
+    factor: float,
+    felt: FloatArray,
+    agreement: FloatArray,
+    x_plan: FloatArray,
+    x: FloatArray,
+) -> FloatArray:
+    """The extra spring force of an arm that co-contracts against a pull away from its goal, N.
+
+    Along û = F_a / ‖F_a‖, the stiffness rises from K_h to c K_h in proportion to how far
+    the pull points away from the goal, a = max(−û·ĝ, 0) (``agreement`` = û·ĝ, seen a delay
+    late, as every voluntary act): ΔF = (c − 1) K_h a ((x_plan − x)·û) û. Selective
+    co-contraction along a disturbing direction (Burdet et al., Nature 2001; Kadiallah et
+    al., J. Neurophysiol. 2011); across the pull and along a helpful one the arm is as
+    before. Arrays (..., 3).
+    """
+    norm = norm3(felt)
+    u = felt / np.maximum(norm, 1e-9)[..., None]
+    away = np.maximum(-agreement, 0.0)
+    return ((factor - 1.0) * stiffness * away * dot3(x_plan - x, u))[..., None] * u
+
+
+def arm_force(
+    p: PersonParams,
+    x_plan: FloatArray,
+    v_plan: FloatArray,
+    x: FloatArray,
+    v: FloatArray,
+    felt: FloatArray,
+    agreement: FloatArray,
+    normal: FloatArray,
+) -> FloatArray:
+    """The force the person's arm puts on the wrist, N, (..., 3): the arm of the model.
+
+    The impedance about the planned point (:func:`impedance_force`) with its
+    signal-dependent noise (``normal``: standard normal draws), saturated at the comfort
+    force; the co-contraction against a pull away from the person's way
+    (:func:`cocontraction_force`, ``agreement`` from :func:`agreement_with`) on top, and the
+    whole saturated at the person's strength. One function, so that every body driven by
+    these parameters (a scripted person, or a learned policy's body) is the same arm.
+    """
+    force = impedance_force(p.arm_stiffness, p.arm_damping, x_plan, v_plan, x, v)
+    force += signal_dependent_noise(normal, force, p.signal_noise)
+    force = saturate(force, p.comfort_force)
+    force += cocontraction_force(p.arm_stiffness, p.cocontraction, felt, agreement, x_plan, x)
+    return saturate(force, p.strength)
 
 
 def yield_step(
@@ -295,12 +402,11 @@ def distinct_points(points: FloatArray, gap: float = MIN_VIA_GAP) -> FloatArray:
     for point in points[1:]:
         if float(np.linalg.norm(point - kept[-1])) >= gap:
             kept.append(point)
-    last = points[-1]
-    if float(np.linalg.norm(last - kept[-1])) > 0.0:
-        if len(kept) > 1:
-            kept[-1] = last
+    if float(np.linalg.norm(points[-1] - kept[-1])) > 0.0:
+        if len(kept) > 1 and float(np.linalg.norm(points[-1] - kept[-1])) < gap:
+            kept[-1] = points[-1]
         else:
-            kept.append(last)
+            kept.append(points[-1])
     return np.array(kept)
 
 
@@ -467,6 +573,7 @@ class Person(BoundOperator):
         self._intent = np.full(n, -1, dtype=np.int64)
         self._final = np.full(n, -1, dtype=np.int64)
         self._final_goal = np.zeros((n, 3))
+        self._intent_goal = np.zeros((n, 3))
         self._switch_ready = np.full(n, math.inf)
         self._corrections = np.zeros(n, dtype=np.int64)
         self._offset = np.zeros((n, 3))
@@ -519,6 +626,7 @@ class Person(BoundOperator):
         self._final[k] = self.tasks.index(task)
         self._final_goal[k] = self.goals[task]
         self._intent[k] = self.tasks.index(first)
+        self._intent_goal[k] = self.goals[first]
         plan = self._new_plan(k, obs[OBS_WRIST], self.goals[first], self.params.delay)
         if first != task:
             switch_time = plan.start_time + self._switch_fraction[k] * plan.duration
@@ -666,13 +774,12 @@ class Person(BoundOperator):
             self._replan(switching, correcting, seen_wrist, t)
         plan = self._plans.at(steps)
         felt = seen[:, OBS_FORCE] * self.max_force
-        target = give_target(felt, plan[:, 0:3], seen_wrist, p.reliance)
+        agreement = agreement_with(felt, heading(plan[:, 6:9], seen_wrist, self._intent_goal))
+        target = give_target(felt, plan[:, 0:3], seen_wrist, p.reliance, agreement)
         self._offset = yield_step(self._offset, target, self.dt)
         self._planned_point = plan[:, 3:6] + self._offset
-        force = impedance_force(p.arm_stiffness, p.arm_damping, self._planned_point, plan[:, 6:9],
-                                now[:, OBS_WRIST], now[:, OBS_VELOCITY])  # fmt: skip
-        force += signal_dependent_noise(self._noise_flat[self._cursor], force, p.signal_noise)
-        force = saturate(force, p.comfort_force)
+        force = arm_force(p, self._planned_point, plan[:, 6:9], now[:, OBS_WRIST],
+                          now[:, OBS_VELOCITY], felt, agreement, self._noise_flat[self._cursor])  # fmt: skip
         self._steps = steps + 1
         self._cursor += 1
         self._refill_in -= 1
@@ -727,6 +834,7 @@ class Person(BoundOperator):
                 here, _ = plan.at(now)
                 start = here + self._offset[k]
                 self._intent[k] = self._final[k]
+                self._intent_goal[k] = self._final_goal[k]
                 self._switch_ready[k] = math.inf
             else:
                 start = seen_wrist[k]
@@ -761,7 +869,8 @@ def make_person(
     """A person with the given parameters; any left out are drawn from their ranges with ``seed``.
 
     ``params`` are named as in :class:`PersonParams` (``arm_stiffness``, ``arm_damping_ratio``,
-    ``reliance``, ``speed``, ``delay``, ``comfort_force``, ``change_of_mind``, ``route_scatter``,
+    ``reliance``, ``speed``, ``delay``, ``comfort_force``, ``strength``, ``cocontraction``,
+    ``change_of_mind``, ``route_scatter``,
     ``route_bow``, ``signal_noise``); a value outside its :data:`RANGES` entry is a
     ``ValueError`` naming it and its range. ``ranges`` replaces draw ranges (default: the
     shipped population's, :func:`default_ranges`). ``env``: bind the person to it now (else
@@ -853,7 +962,7 @@ def population_member(
     Workers rebuild operators from such import paths and arguments instead of receiving
     live objects. ``change_of_mind`` (``pvf benchmark --change-of-mind P``) replaces the
     drawn probability of a change of mind (0 in the shipped population, as in the paper's
-    protocol) and nothing else about the person.
+    protocol), and nothing else about the person.
     """
     if not 0 <= index < n:
         raise ValueError(f"user index {index} out of range for a population of {n}")

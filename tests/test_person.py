@@ -35,14 +35,14 @@ from pvf_gym.benchmark.design import EpisodeSpec, OperatorSpec
 from pvf_gym.benchmark.operator import bind_operator, check_operator
 from pvf_gym.benchmark.users import read_users, reliance_groups, write_users
 from pvf_gym.benchmark.worker import EpisodeWorker
-from pvf_gym.conventions import OBS_FORCE, OBS_SIZE, OBS_VELOCITY, OBS_WRIST
+from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_FORCE, OBS_SIZE, OBS_VELOCITY, OBS_WRIST
 
 QUIET = {"signal_noise": 0.0, "change_of_mind": 0.0}
 
 
 @pytest.fixture(scope="module")
 def env() -> Any:
-    e = gym.make(pvf_gym.ENV_ID, assistance="none")
+    e = gym.make(pvf_gym.ENV_ID, assistance="none", max_force=40.0)  # the arithmetic's 40 N
     yield e
     e.close()
 
@@ -117,13 +117,16 @@ def test_give_target_and_yield_step_by_hand() -> None:
     plan = np.array([0.5, 0.0, 0.3])
     pulled = plan + [0.0, 0.01, 0.0]  # the guide has drawn the wrist 1 cm along +y
     up_y = np.array([0.0, 8.0, 0.0])
-    np.testing.assert_allclose(give_target(up_y, plan, pulled, 1.0), [0.0, 0.01, 0.0])
-    np.testing.assert_allclose(give_target(up_y, plan, pulled, 0.3), [0.0, 0.003, 0.0])
-    assert np.all(give_target(up_y, plan, pulled, 0.0) == 0.0)
-    assert np.all(give_target(-up_y, plan, pulled, 1.0) == 0.0)  # pulled back toward the plan
-    assert np.all(give_target(np.zeros(3), plan, pulled, 1.0) == 0.0)  # nothing felt
+    ok = np.float64(0.0)  # a pull across the person's way: not away from it
+    np.testing.assert_allclose(give_target(up_y, plan, pulled, 1.0, ok), [0.0, 0.01, 0.0])
+    np.testing.assert_allclose(give_target(up_y, plan, pulled, 0.3, ok), [0.0, 0.003, 0.0])
+    assert np.all(give_target(up_y, plan, pulled, 0.0, ok) == 0.0)
+    assert np.all(give_target(-up_y, plan, pulled, 1.0, ok) == 0.0)  # pulled back to the plan
+    assert np.all(give_target(np.zeros(3), plan, pulled, 1.0, ok) == 0.0)  # nothing felt
     slanted = np.array([0.0, 3.0, 4.0])  # only the part along the pull gives: 0.6 cm along û
-    np.testing.assert_allclose(give_target(slanted, plan, pulled, 1.0), 0.006 * slanted / 5.0)
+    np.testing.assert_allclose(give_target(slanted, plan, pulled, 1.0, ok), 0.006 * slanted / 5.0)
+    # a pull that leads away from where the person is going: no give at all
+    assert np.all(give_target(up_y, plan, pulled, 1.0, np.float64(-0.1)) == 0.0)
     target = np.array([0.0, 0.01, 0.0])
     np.testing.assert_allclose(yield_step(np.zeros(3), target, 0.02), 0.02 / YIELD_TIME * target)
 
@@ -156,7 +159,7 @@ def test_reliance_under_a_constant_assistance_force(env: Any, reliance: float) -
     # guide with (1 - r) K_h d, nothing when r = 1.
     give = person.give
     for _ in range(500):
-        give = yield_step(give, give_target(felt * 40.0, x0, pulled, reliance), 0.02)
+        give = yield_step(give, give_target(felt * 40.0, x0, pulled, reliance, 0.0), 0.02)
     np.testing.assert_allclose(give, [0.0, reliance * d, 0.0], atol=1e-12)
     resist = impedance_force(k_h, 0.0, x0 + give, np.zeros(3), pulled, np.zeros(3))
     np.testing.assert_allclose(resist, [0.0, -(1.0 - reliance) * k_h * d, 0.0], atol=1e-9)
@@ -169,12 +172,12 @@ def test_voluntary_reactions_see_the_world_a_delay_late(env: Any) -> None:
     person.reset(seed=0)
     assert person.delay_steps == 5
     x0 = np.array([0.625, -0.375, 0.375])  # exact in float32
-    goal = env.unwrapped.task_goal("lower")
+    goal = env.unwrapped.task_goal("upper")  # up: a pull up does not lead away from it
     gives, planned = [], []
     for k in range(12):
         felt = (0.0, 0.0, 0.5) if k >= 3 else (0.0, 0.0, 0.0)  # a force step at step 3
         x = x0 if k == 0 else x0 + [0.0, 0.0, 0.0078125]
-        person(obs_at(x, felt=felt, goal=goal), {"task": "lower"})
+        person(obs_at(x, felt=felt, goal=goal), {"task": "upper"})
         gives.append(float(person.give[2]))
         planned.append(person.planned_point.copy())
     # The yield reacts to the step at 3 only at step 3 + 5.
@@ -303,7 +306,7 @@ def test_benchmark_workers_bind_each_operator_to_its_jobs_env() -> None:
     worker = EpisodeWorker([spec], [{"max_force": 20.0}, {}])
     item = EpisodeSpec("user0", 0, "lower", "none", 0, 1, 0)
     assert worker._operator("user0", 0, "none").max_force == 20.0
-    assert worker._operator("user0", 1, "none").max_force == 40.0
+    assert worker._operator("user0", 1, "none").max_force == DEFAULT_MAX_FORCE
     worker.run((0, item))
 
 
