@@ -258,11 +258,15 @@ TOLERANCE = 0.30
 
 
 def people_ranges(centres: dict[str, float]) -> dict[str, tuple[float, float]]:
-    """The draw ranges with the fitted centres, each clipped to its valid range."""
+    """The draw ranges with the fitted centres, each clipped to its valid range.
+
+    The centre itself is first clipped into the valid range (the search may step outside
+    it), so the range is never empty.
+    """
     ranges = dict(DRAW_RANGES)
     for name, half in PEOPLE_FITTED.items():
         lo, hi = RANGES[name]
-        c = centres[name]
+        c = min(max(centres[name], lo), hi)
         ranges[name] = (max(lo, c * (1.0 - half)), min(hi, c * (1.0 + half)))
     return ranges
 

@@ -60,6 +60,13 @@ def add_parser(sub: Any) -> None:
         "else guide_0..",
     )
     learn.add_argument(
+        "--by-task",
+        action="store_true",
+        help="one guide per task the demos are labelled with (an .npz demo set's tasks, or "
+        "the CSV file-name prefixes: high_3.csv -> high), named after it, instead of "
+        "clustering; not with --clusters or a naming flag",
+    )
+    learn.add_argument(
         "--units",
         choices=UNITS,
         default="m",
@@ -169,6 +176,8 @@ def learn_command(args: argparse.Namespace) -> int:
     chosen = [flag for flag, on in (("--names", args.names is not None),
                                     ("--keep-names", args.keep_names),
                                     ("--names-from-files", args.names_from_files)) if on]  # fmt: skip
+    if args.by_task:
+        chosen += ["--by-task"] + (["--clusters"] if args.clusters is not None else [])
     if len(chosen) > 1:
         _usage_error(f"give {' or '.join(chosen)}, not both")
     xml = args.xml_file if args.xml_file is not None else asset_path("cupboard.xml")
@@ -181,13 +190,15 @@ def learn_command(args: argparse.Namespace) -> int:
     if args.names_from_files and demos.files is None:
         _usage_error(f"--names-from-files: {args.source} is an .npz demo set; names from "
                      "files need a folder of CSV files (or give --names)")  # fmt: skip
+    tasks = demo_tasks(demos, args.source) if args.by_task else None
     if args.clusters is not None and args.clusters > len(demos):
         _usage_error(f"--clusters {args.clusters}: {args.source} holds only {len(demos)} demos")
 
     start = time.perf_counter()
     try:
         library, labels = learn_library(
-            demos.trajectories, args.clusters, args.components, seed=args.seed, names=names
+            demos.trajectories, args.clusters, args.components, seed=args.seed, names=names,
+            tasks=tasks,
         )
     except ClusterNamesError as exc:
         _usage_error(f"--names: {exc}; run without --names to list the clusters")
@@ -237,6 +248,21 @@ def learn_command(args: argparse.Namespace) -> int:
     return 0
 
 
+def demo_tasks(demos: DemoSet, source: Path) -> list[str]:
+    """The task label of every demo for ``--by-task``: the set's tasks, or the CSV prefixes.
+
+    A user error (exit 2) when neither labels every demo.
+    """
+    from pvf_gym.guides.learn import file_prefix
+
+    if demos.tasks is not None:
+        return list(demos.tasks)
+    if demos.files is not None:
+        return [file_prefix(f) for f in demos.files]
+    _usage_error(f"--by-task: {source} labels no demo with its task (an .npz demo set needs "
+                 "its 'tasks' array; CSV files name it by their prefix: high_3.csv -> high)")  # fmt: skip
+
+
 def name_guides(
     args: argparse.Namespace,
     library: Any,
@@ -256,6 +282,8 @@ def name_guides(
     from pvf_gym.guides.learn import names_from_files, names_from_goals
 
     n = len(library)
+    if args.by_task:
+        return library, {"rule": "--by-task", "per_guide": ["its demos' task label"] * n}, None
     if args.names is not None:
         return library, {"rule": "--names", "per_guide": ["--names"] * n}, None
     if args.keep_names:

@@ -69,6 +69,11 @@ shipped guides miss their goals, and under a third of the 32 cm between the ship
 cupboard's two goals); otherwise it says why, and the names stay ``guide_0..``.
 :func:`names_from_files` names each cluster after the file-name prefix its demos share
 (``high_3.csv`` → ``high``), when that is unambiguous.
+
+**Demos that say their task.** Given ``tasks`` (``pvf guides learn --by-task``), the
+demos of each task form its guide and no clustering is done (:func:`task_labels`). The
+paper clusters because its demos carry no labels; a demonstrator who says which task they
+show makes the grouping exact even where two tasks' routes share most of their way.
 """
 
 from __future__ import annotations
@@ -200,6 +205,22 @@ def cluster_demos(
     return labels, info
 
 
+def task_labels(tasks: Sequence[str]) -> tuple[IntArray, list[str]]:
+    """Cluster labels from the demos' own task labels, and the tasks in label order.
+
+    For demonstrators who say which task they show, as a person teaching a robot does: the
+    demos of one task are one guide, however alike two tasks' routes are (routes that share
+    most of their way cluster by the demonstrator's habit rather than by the goal). Labels
+    are numbered by first appearance, as :func:`cluster_demos` numbers clusters.
+    """
+    order: dict[str, int] = {}
+    for task in tasks:
+        if not isinstance(task, str) or not task.strip():
+            raise ValueError(f"task labels must be non-empty strings, got {task!r}")
+        order.setdefault(task, len(order))
+    return np.array([order[t] for t in tasks], dtype=np.int64), list(order)
+
+
 def _loo_rmse(
     phases: list[FloatArray],
     positions: list[FloatArray],
@@ -236,6 +257,7 @@ def learn_library(
     phase_var_floor: float = PHASE_VAR_FLOOR,
     phase: str = "arclength",
     names: Sequence[str] | None = None,
+    tasks: Sequence[str] | None = None,
 ) -> tuple[GuideLibrary, IntArray]:
     """Cluster demos into tasks and learn one GMR guide per cluster (module docstring).
 
@@ -256,6 +278,9 @@ def learn_library(
         names: one name per cluster, in cluster order; None gives ``guide_0..``. A count
             that differs from the number of clusters raises :class:`ClusterNamesError` (a
             ValueError) right after clustering, before EM runs.
+        tasks: one task label per demo: then each task's demos are one guide, named after
+            the task (:func:`task_labels`), and no clustering is done; ``n_clusters`` and
+            ``names`` must then be None.
 
     Returns:
         ``(library, labels)``: guides named ``names`` (or ``guide_0..``) in cluster order
@@ -264,6 +289,11 @@ def learn_library(
     from threadpoolctl import threadpool_limits
 
     demos = validate_demos(demos, "learn_library")
+    if tasks is not None:
+        if n_clusters is not None or names is not None:
+            raise ValueError("learn_library: give tasks, or n_clusters and names, not both")
+        if len(tasks) != len(demos):
+            raise ValueError(f"learn_library: {len(tasks)} task labels for {len(demos)} demos")
     if len(demos) < 2:
         raise ValueError(f"learn_library: need >= 2 demos, got {len(demos)}")
     if n_components is not None and not (
@@ -279,7 +309,11 @@ def learn_library(
 
     with threadpool_limits(limits=1):
         dist, backend = dtw_distance_matrix([resample(d, dtw_samples) for d in demos])
-        labels, cluster_info = cluster_demos(dist, n_clusters)
+        if tasks is None:
+            labels, cluster_info = cluster_demos(dist, n_clusters)
+        else:
+            labels, names = task_labels(tasks)
+            cluster_info = {"cluster_rule": "the demos' task labels", "n_clusters": len(names)}
         if names is not None:
             _check_cluster_names(names, labels)
         gmms: list[GMM] = []

@@ -1,0 +1,125 @@
+"""Kinesthetic teaching in simulation: people of the benchmark's own model demonstrate each task.
+
+As in the paper (Section VI.A: "each task is performed multiple times by the user through
+kinesthetic teaching, i.e. the user holds the end-effector of the robot and guides it in
+zero-gravity mode"), the demonstrators move the robot with ``assistance="none"`` (gravity
+compensation only). They are people of :mod:`agents.person`, drawn from the same model and
+the same calibrated ranges as the benchmark's users but with their own seed, each
+intending the demonstrated task from the start (no change of mind). Guides learned from
+them are where people of this model go, not where a scripted teacher did
+(:mod:`agents.teacher`, whose demos the shipped guides still come from).
+
+Several people demonstrate, :data:`DEMOS_PER_PERSON` demos each per task, rather than one
+person all of them: the benchmark's users are a population, and a guide learned from one
+person's habit would be a tube around that habit, not around the population's routes (the
+paper does not say who demonstrated; its four users shared the guides).
+
+The wrist is logged at the env's operator rate (50 Hz), the rate the people act at in the
+benchmark; the learner resamples every demo (:mod:`pvf_gym.guides.learn`). Each demo is
+labelled with its task, as a demonstrator says what they show (``pvf guides learn
+--by-task``).
+"""
+
+from __future__ import annotations
+
+import os
+
+import gymnasium as gym
+import numpy as np
+
+import pvf_gym
+from agents.person import make_person
+from pvf_gym.guides import DemoSet, SplineGuides
+from pvf_gym.scene import CupboardScene
+
+START_NOISE = 0.02
+"""Joint noise at the start of each demo, rad (about ±2 cm at the wrist): a demonstrator
+takes the robot where it was left, not at one exact pose."""
+DEMOS_PER_PERSON = 2
+"""Demonstrations each person gives of each task (see the module docstring)."""
+DEMONSTRATOR_SEED = 7001
+"""Seed of the demonstrators' population, apart from the benchmark users' (``--seed 0``)
+and the calibration's (12345), so no demonstrator is a user."""
+
+
+def scene_task_guides(xml_file: str | os.PathLike[str] | None = None) -> SplineGuides:
+    """Straight rails from the home wrist position to each of the scene's goal sites.
+
+    A scene without learned guides yet still defines its tasks by its ``goal_<task>`` sites,
+    but the env's tasks are its guides. These placeholder rails, named after the scene's
+    tasks, make them the env's tasks; in "none" mode, where people demonstrate, they exert
+    no force, and people never read them.
+    """
+    scene = CupboardScene(xml_file)
+    if not scene.tasks:
+        raise ValueError(f"{scene.xml_path} defines no tasks (no goal_<task> sites) to demonstrate")
+    start = scene.wrist_position.copy()
+    rails = [np.array([start, scene.goal_position(t)]) for t in scene.tasks]
+    return SplineGuides(rails, [0.03] * len(rails), list(scene.tasks), source=str(scene.xml_path))
+
+
+def record_demonstrations(
+    per_task: int = 10,
+    seed: int = DEMONSTRATOR_SEED,
+    tasks: tuple[str, ...] | None = None,
+    xml_file: str | os.PathLike[str] | None = None,
+    per_person: int = DEMOS_PER_PERSON,
+) -> DemoSet:
+    """Record ``per_task`` demonstrations of each task of the scene; only clean ones are kept.
+
+    Demonstrator j is ``make_person(seed=[seed, j], change_of_mind=0)``; each gives
+    ``per_person`` demos of every task (the last may give fewer), so ``per_task`` demos come
+    from ceil(per_task / per_person) people. ``tasks`` defaults to all the scene's tasks
+    (its ``goal_<task>`` sites), ``xml_file`` to the shipped scene. A demo that fails (the
+    person bumped the cupboard or did not place the object) is replaced by another attempt
+    of the same person with a new episode seed; at most 5 × ``per_task`` attempts per task.
+    """
+    if per_task < 1:
+        raise ValueError(f"per_task={per_task} must be >= 1")
+    if per_person < 1:
+        raise ValueError(f"per_person={per_person} must be >= 1")
+    guides = scene_task_guides(xml_file)
+    env = gym.make(
+        pvf_gym.ENV_ID, assistance="none", reset_noise_scale=START_NOISE,
+        xml_file=xml_file, guides=guides,
+    )  # fmt: skip
+    tasks = tuple(env.unwrapped.tasks) if tasks is None else tuple(tasks)
+    unknown = [t for t in tasks if t not in env.unwrapped.tasks]
+    if unknown:
+        raise ValueError(f"unknown tasks {unknown}; the scene's tasks: {env.unwrapped.tasks}")
+    dt = float(env.unwrapped.dt)
+    trajectories, labels, who = [], [], []
+    for t_index, task in enumerate(tasks):
+        rng = np.random.default_rng([seed, t_index])
+        kept = attempts = 0
+        while kept < per_task:
+            attempts += 1
+            if attempts > 5 * per_task:
+                raise RuntimeError(f"the demonstrators failed too often on task {task!r}")
+            person_index = kept // per_person
+            person = make_person(seed=[seed, person_index], env=env, change_of_mind=0.0,
+                                 name=f"demonstrator{person_index}")  # fmt: skip
+            episode_seed = int(rng.integers(2**31))
+            obs, info = env.reset(seed=episode_seed, options={"task": task})
+            person.reset(seed=episode_seed)
+            positions = [info["ee_position"]]
+            terminated = truncated = False
+            while not (terminated or truncated):
+                obs, _, terminated, truncated, info = env.step(person(obs, info))
+                positions.append(info["ee_position"])
+            if info["success"] and info["n_collisions"] == 0:
+                trajectories.append(np.array(positions))
+                labels.append(task)
+                who.append(person.name)
+                kept += 1
+    env.close()
+    return DemoSet(
+        trajectories=trajectories,
+        times=[np.arange(len(t)) * dt for t in trajectories],
+        dt=dt,
+        tasks=labels,
+        meta={"recorded_by": "agents.demonstrators.record_demonstrations", "seed": seed,
+              "per_task": per_task, "per_person": per_person, "demonstrators": who,
+              "assistance": "none", "rate_hz": round(1.0 / dt),
+              "scene": str(env.unwrapped.scene.xml_path.name)},
+    )  # fmt: skip

@@ -1,0 +1,136 @@
+"""Why the paper's weighting captured people, and what of the people's model changes that.
+
+    .venv/bin/python scripts/diagnose_capture.py [--users 8] [--episodes 5] [--seed 0]
+        [--guides FILE] [--workers 2]
+
+The same people (the shipped population, ``--seed``), the same episode seeds, on
+``pvf_gym/Cupboard-v0`` in "single" and "multi", once as drawn and once with each
+mechanism of how a person meets a pull switched off, one at a time:
+
+* ``as drawn``: the shipped people;
+* ``no co-contraction``: ``cocontraction = 1`` (the arm is K_h stiff whatever pulls);
+* ``no co-contraction, comfort force only``: also ``strength = comfort_force`` (the person
+  never pushes harder than in their own reach: the people before this model).
+
+It prints, per variant, mode and shelf: success, mean time and error, the time another
+guide holds the weight (``wrong_guide_s``), collision events, and how many multi episodes
+failed with another guide holding the weight at the end; and, for the guides, the
+probability of each guide at reset before anyone pushes (median over the episodes).
+Nothing here reads the guides for the people: they are the env's, as in the benchmark.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+from dataclasses import replace
+from multiprocessing import get_context
+from typing import Any
+
+os.environ.setdefault("OMP_NUM_THREADS", "1")
+os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
+
+import gymnasium as gym  # noqa: E402
+import numpy as np  # noqa: E402
+
+import pvf_gym  # noqa: E402
+from agents.person import Person, population_member  # noqa: E402
+from pvf_gym.benchmark import run_episode  # noqa: E402
+from pvf_gym.benchmark.measures import episode_measures  # noqa: E402
+
+VARIANTS: dict[str, dict[str, str]] = {
+    "as drawn": {},
+    "no co-contraction": {"cocontraction": "one"},
+    "no co-contraction, comfort force only": {"cocontraction": "one", "strength": "comfort"},
+}
+"""Variant → which parameters it replaces (``one``: 1.0; ``comfort``: the person's
+``comfort_force``)."""
+MODES = ("single", "multi")
+
+
+def variant_person(person: Person, changes: dict[str, str]) -> Person:
+    """``person`` with the variant's parameters replaced, the habit and name kept."""
+    values = {name: 1.0 if how == "one" else person.params.comfort_force
+              for name, how in changes.items()}  # fmt: skip
+    return Person(replace(person.params, **values), habit=person.habit, name=person.name)
+
+
+def _user_rows(job: tuple[int, int, int, int, str | None]) -> list[dict[str, Any]]:
+    """Every episode of one user in every variant, mode and shelf."""
+    index, users, seed, episodes, guides = job
+    kwargs = {} if guides is None else {"guides": guides}
+    envs = {m: gym.make(pvf_gym.ENV_ID, assistance=m, **kwargs) for m in MODES}
+    rows = []
+    base = population_member(index, users, seed)
+    for variant, changes in VARIANTS.items():
+        person = variant_person(base, changes)
+        for mode, env in envs.items():
+            person.bind(env)
+            for task in env.unwrapped.tasks:
+                for e in range(episodes):
+                    log = run_episode(env, person, seed=10_000 * index + 100 * e + 7, task=task)
+                    m = episode_measures(log, mode)
+                    final = m.get("final_guide") or ""
+                    rows.append({"variant": variant, "mode": mode, "task": task, **m,
+                                 "captured": (not m["success"]) and final not in ("", task)})  # fmt: skip
+    for env in envs.values():
+        env.close()
+    return rows
+
+
+def start_probabilities(guides: str | None, episodes: int) -> dict[str, float]:
+    """Median probability of each guide at reset in "multi", before anyone pushes."""
+    kwargs = {} if guides is None else {"guides": guides}
+    env = gym.make(pvf_gym.ENV_ID, assistance="multi", **kwargs)
+    names = env.unwrapped.tasks
+    probs = np.array([env.reset(seed=s)[1]["guide_probabilities"] for s in range(episodes)])
+    env.close()
+    return {n: float(np.median(probs[:, i])) for i, n in enumerate(names)}
+
+
+def table(rows: list[dict[str, Any]]) -> str:
+    """One line per variant, mode and shelf."""
+    lines = ["| people | mode | shelf | success [%] | time [s] | error [cm] | another guide "
+             "holds the weight [s] | collision events | failed, another guide holding |",
+             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    tasks = list(dict.fromkeys(r["task"] for r in rows))
+    for variant in VARIANTS:
+        for mode in MODES:
+            for task in tasks:
+                sel = [r for r in rows if (r["variant"], r["mode"], r["task"]) == (variant, mode, task)]
+                mean = {k: float(np.mean([r[k] for r in sel]))
+                        for k in ("success", "time_s", "tracking_error_cm", "wrong_guide_s",
+                                  "n_collisions")}  # fmt: skip
+                captured = sum(bool(r["captured"]) for r in sel)
+                lines.append(f"| {variant} | {mode} | {task} | {100 * mean['success']:.1f} | "
+                             f"{mean['time_s']:.2f} | {mean['tracking_error_cm']:.2f} | "
+                             f"{mean['wrong_guide_s']:.2f} | {mean['n_collisions']:.2f} | "
+                             f"{captured}/{len(sel)} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run every variant and print the tables."""
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--users", type=int, default=8, help="people of the shipped population")
+    ap.add_argument("--episodes", type=int, default=5, help="episodes per shelf and mode")
+    ap.add_argument("--seed", type=int, default=0, help="the population's seed")
+    ap.add_argument("--guides", default=None, help="a guide library (default: the shipped)")
+    ap.add_argument("--workers", type=int, default=2)
+    args = ap.parse_args(argv)
+    if min(args.users, args.episodes, args.workers) < 1:
+        ap.error("--users, --episodes and --workers must be >= 1")
+    jobs = [(i, args.users, args.seed, args.episodes, args.guides) for i in range(args.users)]
+    with get_context("spawn").Pool(args.workers) as pool:
+        rows = [r for user in pool.map(_user_rows, jobs) for r in user]
+    start = start_probabilities(args.guides, 40)
+    print("Probability of each guide at reset, before anyone pushes (median of 40 resets): "
+          + ", ".join(f"{k} {v:.3f}" for k, v in start.items()))  # fmt: skip
+    print()
+    print(table(rows))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
