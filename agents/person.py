@@ -101,7 +101,7 @@ DRAW_RANGES: dict[str, Range] = {
     "speed": (0.15, 0.35),
     "comfort_force": (20.0, 35.0),
     "strength": (50.0, 125.0),
-    "cocontraction": (2.0, 3.0),
+    "cocontraction": (1.0, 1.0),
     "change_of_mind": (0.0, 0.0),
     "route_scatter": (0.005, 0.02),
     "route_bow": (0.0, 0.06),
@@ -109,8 +109,8 @@ DRAW_RANGES: dict[str, Range] = {
 }
 """Built-in ranges a parameter left out is drawn from (uniformly), uncalibrated.
 
-K_h, r, the delay, the strength and the co-contraction are drawn from their literature
-ranges; nobody changes their mind (the paper's protocol: each user is told the task of the
+K_h, r, the delay and the strength are drawn from their literature ranges, the
+co-contraction as 1 (off: see :class:`PersonParams`); nobody changes their mind (the paper's protocol: each user is told the task of the
 episode, ``pvf benchmark --change-of-mind P`` sets it); the route and speed ranges are what
 ``scripts/calibrate_population.py`` fits (the shipped ``assets/population.json`` holds the
 fitted ones, used by :func:`make_people`)."""
@@ -174,10 +174,13 @@ class PersonParams:
             ``comfort_force`` (:func:`cocontraction_force`); an env whose ``max_force``
             is lower clips the action per axis, as it clips any operator's.
         cocontraction: how many times the arm's stiffness along a pull that leads away
-            from the goal rises above K_h (1-4; drawn from 2-3, uncalibrated): people
-            co-contract selectively along a disturbing direction (Burdet et al., Nature
-            2001; Kadiallah et al., J. Neurophysiol. 2011), and stiffness grows with the
-            force they produce (Tee et al., Biol. Cybern. 2004).
+            from the goal rises above K_h (1-4): people co-contract selectively along a
+            disturbing direction (Burdet et al., Nature 2001; Kadiallah et al., J.
+            Neurophysiol. 2011), and stiffness grows with the force they produce (Tee et al.,
+            Biol. Cybern. 2004). Drawn as 1 (off) in the shipped population: uncalibrated,
+            and at 2.5 it raised no multi success and multiplied the collision events of
+            lower-shelf multi episodes (``scripts/diagnose_capture.py``, the people results
+            page). A person parameter for a study that wants it.
         change_of_mind: probability per episode that the person first intends another task
             and switches to the episode's own on the way (0-1).
         route_scatter: s.d. of the via points' placement, per episode, and of the person's
@@ -194,7 +197,7 @@ class PersonParams:
     delay: float = 0.15
     comfort_force: float = 28.0
     strength: float = 80.0
-    cocontraction: float = 2.5
+    cocontraction: float = 1.0
     change_of_mind: float = 0.0
     route_scatter: float = 0.01
     route_bow: float = 0.03

@@ -5,12 +5,13 @@
 
 The same people (the shipped population, ``--seed``), the same episode seeds, on
 ``pvf_gym/Cupboard-v0`` in "single" and "multi", once as drawn and once with each
-mechanism of how a person meets a pull switched off, one at a time:
+mechanism of how a person may meet a pull switched on:
 
-* ``as drawn``: the shipped people;
-* ``no co-contraction``: ``cocontraction = 1`` (the arm is K_h stiff whatever pulls);
-* ``no co-contraction, comfort force only``: also ``strength = comfort_force`` (the person
-  never pushes harder than in their own reach: the people before this model).
+* ``as drawn``: the shipped people (no co-contraction: ``cocontraction`` 1);
+* ``co-contraction 2.5``: the arm's stiffness along a pull away from the person's way
+  rises to 2.5 × K_h, the middle of the 2-3 that selective co-contraction reaches (Burdet
+  et al., Nature 2001), up to the person's ``strength``;
+* ``co-contraction 2.5, comfort force only``: also ``strength = comfort_force``.
 
 It prints, per variant, mode and shelf: success, mean time and error, the time another
 guide holds the weight (``wrong_guide_s``), collision events, and how many multi episodes
@@ -39,19 +40,19 @@ from agents.person import Person, population_member  # noqa: E402
 from pvf_gym.benchmark import run_episode  # noqa: E402
 from pvf_gym.benchmark.measures import episode_measures  # noqa: E402
 
-VARIANTS: dict[str, dict[str, str]] = {
+VARIANTS: dict[str, dict[str, float | str]] = {
     "as drawn": {},
-    "no co-contraction": {"cocontraction": "one"},
-    "no co-contraction, comfort force only": {"cocontraction": "one", "strength": "comfort"},
+    "co-contraction 2.5": {"cocontraction": 2.5},
+    "co-contraction 2.5, comfort force only": {"cocontraction": 2.5, "strength": "comfort"},
 }
-"""Variant → which parameters it replaces (``one``: 1.0; ``comfort``: the person's
-``comfort_force``)."""
+"""Variant → the parameters it replaces: a number, or ``comfort`` for the person's own
+``comfort_force`` (so the person never pushes harder than in their own reach)."""
 MODES = ("single", "multi")
 
 
-def variant_person(person: Person, changes: dict[str, str]) -> Person:
+def variant_person(person: Person, changes: dict[str, float | str]) -> Person:
     """``person`` with the variant's parameters replaced, the habit and name kept."""
-    values = {name: 1.0 if how == "one" else person.params.comfort_force
+    values = {name: person.params.comfort_force if how == "comfort" else float(how)
               for name, how in changes.items()}  # fmt: skip
     return Person(replace(person.params, **values), habit=person.habit, name=person.name)
 
