@@ -1,6 +1,6 @@
 """Fit a population's ranges to the paper's unassisted results, and nothing else.
 
-    .venv/bin/python scripts/calibrate_population.py [--kind people|scripted] [--predict-only [--population F]] [--budget N]
+    .venv/bin/python scripts/calibrate_population.py [--kind people|scripted] [--predict-only [--population F]] [--guides FILE] [--budget N]
         [--episodes E] [--users U] [--workers W] [--out assets/population.json]
 
 ``--kind people`` (the default): the people of ``agents.person``, the benchmark's default
@@ -196,8 +196,8 @@ class Evaluator(_Fit):
     objective jump whenever a share crossed one user's draw, and leave rare styles out.
     """
 
-    def __init__(self, users: int, episodes: int, workers: int) -> None:
-        self.users, self.episodes = users, episodes
+    def __init__(self, users: int, episodes: int, workers: int, guides: str | None = None) -> None:
+        self.users, self.episodes, self.guides = users, episodes, guides
         self.pool = get_context("spawn").Pool(workers, _init_worker) if workers > 1 else None
         self.history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]] = []
 
@@ -275,7 +275,7 @@ def _person_episodes(
     job: tuple[dict[str, list[float]], int, int, tuple[str, ...]],
 ) -> list[tuple[Any, ...]]:
     """(shelf index, mode, time, error) of every episode of one calibration person."""
-    ranges_json, index, episodes, modes = job
+    ranges_json, index, episodes, modes, guides = job
     from pvf_gym.benchmark.operator import bind_operator
     from pvf_gym.benchmark.runner import pin_threads
 
@@ -286,7 +286,8 @@ def _person_episodes(
     out = []
     for mode in modes:
         if mode not in envs:
-            envs[mode] = gym.make(pvf_gym.ENV_ID, assistance=mode)
+            envs[mode] = gym.make(pvf_gym.ENV_ID, assistance=mode,
+                                  **({} if guides is None else {"guides": guides}))  # fmt: skip
         bind_operator(person, envs[mode])
         for i, shelf in enumerate(TASK_OF_SHELF):
             for e in range(episodes):
@@ -299,8 +300,8 @@ def _person_episodes(
 class PeopleEvaluator(_Fit):
     """Mean time and error per shelf and mode of ``users`` people, with every evaluation logged."""
 
-    def __init__(self, users: int, episodes: int, workers: int) -> None:
-        self.users, self.episodes = users, episodes
+    def __init__(self, users: int, episodes: int, workers: int, guides: str | None = None) -> None:
+        self.users, self.episodes, self.guides = users, episodes, guides
         self.pool = get_context("spawn").Pool(workers) if workers > 1 else None
         self.history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]] = []
 
@@ -308,7 +309,7 @@ class PeopleEvaluator(_Fit):
         self, ranges: dict[str, tuple[float, float]], modes: tuple[str, ...] = ("none",)
     ) -> dict[tuple[str, str, str], float]:
         """(shelf, mode, measure) → the mean over people and episodes."""
-        jobs = [({k: list(v) for k, v in ranges.items()}, i, self.episodes, modes)
+        jobs = [({k: list(v) for k, v in ranges.items()}, i, self.episodes, modes, self.guides)
                 for i in range(self.users)]  # fmt: skip
         runs = self.pool.map(_person_episodes, jobs) if self.pool else map(_person_episodes, jobs)
         rows = [r for run in runs for r in run]
@@ -381,7 +382,7 @@ def predict_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
         ranges = check_ranges(people["ranges"], str(source))
     except (OSError, KeyError, TypeError, ValueError) as exc:
         raise SystemExit(f"--predict-only needs the 'people' section of {source}: {exc}") from exc
-    evaluator = PeopleEvaluator(args.users, args.episodes, args.workers)
+    evaluator = PeopleEvaluator(args.users, args.episodes, args.workers, args.guides)
     try:
         means = evaluator.means(ranges, MODES)
     finally:
@@ -405,7 +406,7 @@ def predict_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
 def calibrate_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     """Fit the people's route and speed ranges, print the fit and the predictions, write them."""
     start = time.perf_counter()
-    evaluator = PeopleEvaluator(args.users, args.episodes, args.workers)
+    evaluator = PeopleEvaluator(args.users, args.episodes, args.workers, args.guides)
     try:
         x0 = np.log([PEOPLE_START[k] for k in PEOPLE_FITTED])
         simplex = np.vstack([x0, x0 + 0.4 * np.eye(len(x0))])
@@ -442,8 +443,9 @@ def calibrate_people(args: argparse.Namespace, argv: Sequence[str] | None) -> in
             "paper": "Raiola et al., ISIC 2015, Fig. 4, unassisted column only",
             "task_mapping": dict(TASK_OF_SHELF),
             "not_fitted": "arm_stiffness, arm_damping_ratio, reliance, delay, comfort_force, "
-            "signal_noise: drawn from their literature ranges; change_of_mind 0 (the paper's "
-            "protocol)",
+            "strength, signal_noise: drawn from their literature ranges; cocontraction 1 and "
+            "change_of_mind 0 (the paper's protocol)",
+            "guides": args.guides or "the shipped library",
             "fitted_centres": {k: round(v, 6) for k, v in centres.items()},
             "targets": {f"{s}/{m}": v for (s, m), v in TARGETS.items()},
             "fitted": {f"{s}/{m}": round(v, 4) for (s, m), v in fitted.items()},
@@ -481,6 +483,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     ap.add_argument("--users", type=int, default=3,
                     help="calibration users per style (scripted) or in all (people)")  # fmt: skip
     ap.add_argument("--workers", type=int, default=2, help="worker processes")
+    ap.add_argument("--guides", default=None, metavar="FILE",
+                    help="with --kind people: the guide library of every env (default: the "
+                    "shipped one), e.g. guides learned from your own demos")  # fmt: skip
     ap.add_argument("--out", type=Path, default=None,
                     help="file to write (default: the shipped assets/population.json, or with "
                     "--predict-only runs/calibration/population.json)")  # fmt: skip
@@ -489,6 +494,13 @@ def main(argv: Sequence[str] | None = None) -> int:
         args.out = PREDICTIONS if args.predict_only else SHIPPED
     if args.budget < 1 or args.episodes < 1 or args.users < 1 or args.workers < 1:
         ap.error("--budget, --episodes, --users and --workers must be >= 1")
+    if args.guides is not None:
+        if args.kind != "people":
+            ap.error("--guides: only with --kind people")
+        try:
+            gym.make(pvf_gym.ENV_ID, guides=args.guides).close()
+        except (OSError, ValueError) as exc:
+            ap.error(f"--guides {args.guides}: {exc}")
     if args.kind == "people":
         return (predict_people if args.predict_only else calibrate_people)(args, argv)
 

@@ -37,17 +37,23 @@ from agents.scene_map import SceneMap
 from pvf_gym.benchmark import run_episode
 from pvf_gym.guides import SplineGuides
 
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def bent_via_points(env: Any, bend: float = 0.04) -> list[np.ndarray]:
+    """Via points along each of the env's guide means, the middle one moved ``bend`` m."""
+    via = []
+    for rail in env.unwrapped.rails:
+        pts = rail[:: max(1, len(rail) // 8)].copy()
+        pts[-1] = rail[-1]
+        pts[len(pts) // 2] += np.array([-bend, 0.0, 0.0])
+        via.append(pts)
+    return via
+
 
 def bent_library(env: Any, bend: float = 0.04) -> SplineGuides:
     """The env's guides as splines through their means, bent ``bend`` m sideways mid-route."""
-    rails = env.unwrapped.rails
-    via = []
-    for rail in rails:
-        pts = rail[:: max(1, len(rail) // 8)].copy()
-        pts[-1] = rail[-1]
-        mid = len(pts) // 2
-        pts[mid] += np.array([-bend, 0.0, 0.0])
-        via.append(pts)
+    via = bent_via_points(env, bend)
     return SplineGuides(via, [0.02] * len(via), list(env.unwrapped.tasks))
 
 
@@ -156,3 +162,32 @@ def test_parameters_are_drawn_by_name_in_any_order(monkeypatch: Any) -> None:
         assert getattr(first, name) == module.param_stream(root, name).uniform(lo, hi)
     monkeypatch.setattr(module, "PARAM_NAMES", tuple(reversed(module.PARAM_NAMES)))
     assert module.draw_params(np.random.default_rng(9), None, module.DRAW_RANGES) == first
+
+
+def test_calibration_against_another_library_changes_only_the_errors(tmp_path: Path) -> None:
+    """``calibrate_population.py --guides``: people ignore the guides in "none", so the
+    unassisted times are the same; the errors are measured against the library given."""
+    shipped = gym.make(pvf_gym.ENV_ID, assistance="none")
+    bent = tmp_path / "bent.json"
+    guides = [{"name": name, "via_points": pts.tolist(), "tube_std": 0.02}
+              for name, pts in zip(shipped.unwrapped.tasks, bent_via_points(shipped, 0.06),
+                                   strict=True)]  # fmt: skip
+    bent.write_text(json.dumps({"format_version": 1, "units": "m", "kind": "spline",
+                                "guides": guides}))  # fmt: skip
+    script = [sys.executable, str(ROOT / "scripts" / "calibrate_population.py"), "--predict-only",
+              "--users", "1", "--episodes", "1", "--workers", "1"]  # fmt: skip
+    cells = {}
+    for name, extra in (("shipped", []), ("bent", ["--guides", str(bent)])):
+        out = tmp_path / f"{name}.json"
+        subprocess.run([*script, *extra, "--out", str(out)], check=True, capture_output=True,
+                       text=True, timeout=300)  # fmt: skip
+        rows = json.loads(out.read_text())["people"]["predictions"]
+        cells[name] = {(r["shelf"], r["mode"], r["measure"]): r["simulated"] for r in rows}
+    for key, value in cells["shipped"].items():
+        if key[1] == "none" and key[2] == "time_s":
+            assert cells["bent"][key] == value, key
+    none_errors = [k for k in cells["shipped"] if k[1] == "none" and k[2] == "tracking_error_cm"]
+    assert all(cells["bent"][k] != cells["shipped"][k] for k in none_errors)
+    bad = subprocess.run([*script, "--guides", str(tmp_path / "missing.npz")],
+                         capture_output=True, text=True, timeout=120)  # fmt: skip
+    assert bad.returncode == 2 and "--guides" in bad.stderr and "missing.npz" in bad.stderr
