@@ -86,7 +86,7 @@ def tick_microseconds(n_guides: int, repeats: int) -> float:
     scene.solve_mass(minv_jt[3:], jacr)
     robot = RobotState(
         scene.wrist_position, scene.wrist_rotation, jacp, jacr, M, scene.gravity, scene.bias,
-        scene.data.qpos, scene.data.qvel, ctrl.torque_limits, minv_jt,
+        scene.data.qpos, scene.data.qvel, ctrl.torque_limits, minv_jt, M @ scene.data.qvel,
     )  # fmt: skip
     evaluation = GuideEval(means, jac, cov)
     args = (ctrl.params, robot, evaluation, ctrl.state, ctrl.outputs, ctrl.workspace)

@@ -60,7 +60,7 @@ def tick_rounds(n_guides: int, repeats: int, rounds: int) -> dict[str, float]:
         ctrl.reset(scene.home_qpos, scene.wrist_rotation, np.linspace(0.1, 0.9, n_guides))
         robot = RobotState(
             x_r, scene.wrist_rotation, jacp, jacr, M, scene.gravity, scene.bias,
-            scene.data.qpos, qd, ctrl.torque_limits, minv_jt,
+            scene.data.qpos, qd, ctrl.torque_limits, minv_jt, M @ qd,
         )  # fmt: skip
         args = (ctrl.params, robot, GuideEval(means, jac, cov), ctrl.state, ctrl.outputs,
                 ctrl.workspace)  # fmt: skip

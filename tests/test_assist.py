@@ -180,8 +180,9 @@ def _tick_both(name: str, n: int, seed: int, tank: float | None, mode: str = "mu
         robot = ifc.RobotState(
             x_r, Q, J[:3].copy(), J[3:].copy(), M, rng.normal(size=7), rng.normal(size=7),
             rng.normal(size=7), rng.normal(size=7) * 0.3, np.full(7, 1e6),
-            np.linalg.solve(M, J.T).T.copy(),
+            np.linalg.solve(M, J.T).T.copy(), np.zeros(7),
         )  # fmt: skip
+        robot.m_qd[:] = M @ robot.qd  # what mj_mulM gives the env
         guides = ifc.GuideEval(x_r + rng.normal(size=(n, 3)) * 0.03, rng.normal(size=(n, 3)),
                                A @ A.transpose(0, 2, 1) * 1e-3 + np.eye(3) * 1e-4)  # fmt: skip
         reference_tick(ctrl.params, robot, guides, ref_state, ref_out)

@@ -235,6 +235,7 @@ def _inputs(case: dict, ctrl: ParallelGuideController) -> tuple:
     robot = ifc.RobotState(
         case["x_r"], case["R"], case["jacp"], case["jacr"], case["M"], case["gravity"],
         case["bias"], case["q"], case["qd"], np.asarray(case["limits"], float), minv_jt,
+        case["M"] @ case["qd"],  # what mj_mulM gives the env
     )  # fmt: skip
     return robot, ifc.GuideEval(case["means"], case["jac"], case["cov"])
 

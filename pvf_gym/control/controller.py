@@ -248,10 +248,12 @@ class ParallelGuideController:
     ) -> RobotState:
         """The :class:`RobotState` of an arm state for :meth:`tick`, with this controller's
         torque limits; ``minv_jt`` (6, nv), M⁻¹ [J_p; J_r]ᵀ row by row, is solved here with
-        numpy when not given (the env binds MuJoCo's)."""
+        numpy when not given (the env binds MuJoCo's), and M q̇ is M @ qd."""
         if minv_jt is None:
             minv_jt = np.linalg.solve(M, np.vstack([jacp, jacr]).T).T.copy()
-        return RobotState(x_r, R, jacp, jacr, M, gravity, bias, q, qd, self.torque_limits, minv_jt)
+        return RobotState(
+            x_r, R, jacp, jacr, M, gravity, bias, q, qd, self.torque_limits, minv_jt, M @ qd
+        )
 
     def tick(self, robot: RobotState, guides: GuideEval) -> FloatArray:
         """Compute the motor torque for the state given, then advance the phases by dt.

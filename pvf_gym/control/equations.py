@@ -117,7 +117,8 @@ def lyapunov(
     """Eq. (12): V = ½ q̇ᵀ M(q) q̇ + ½ k Σ_i p_i ε_iᵀ ε_i.
 
     The kinetic energy of the arm plus the weighted potential of the guide springs. M is
-    the joint-space inertia including armature (``mj_fullM`` in the simulator).
+    the joint-space inertia including armature (in the env, M q̇ comes from MuJoCo's sparse
+    M by ``mj_mulM``).
     """
     kinetic = 0.5 * float(qd @ M @ qd)
     potential = 0.5 * k * float(weights @ np.einsum("ij,ij->i", eps, eps))

@@ -88,9 +88,13 @@ class RobotState(NamedTuple):
 
     ``x_r`` (3,) wrist position, ``R`` (3, 3) wrist rotation, ``jacp``/``jacr`` (3, nv) wrist
     Jacobians, ``M`` (nv, nv) inertia, ``gravity`` (nv,) g(q), ``bias`` (nv,) g + C q̇ (read
-    only with Coriolis compensation), ``q``/``qd`` (nv,), ``torque_limits`` (nv,), and
-    ``minv_jt`` (6, nv): M⁻¹ Jᵀ, one row per row of J = [J_p; J_r], which the env takes from
-    MuJoCo's own factorisation of M (``mj_solveM``) rather than factorising M again.
+    only with Coriolis compensation), ``q``/``qd`` (nv,), ``torque_limits`` (nv,),
+    ``minv_jt`` (6, nv): M⁻¹ Jᵀ, one row per row of J = [J_p; J_r], and ``m_qd`` (nv,): M q̇.
+
+    The compiled tick needs M only through M⁻¹ Jᵀ and M q̇, which the env takes from
+    MuJoCo's own sparse M and its factorisation (``mj_solveM``, ``mj_mulM``) without ever
+    forming the dense matrix: the env's ``M`` is an empty (0, 0) array. Only the numpy
+    reference tick reads ``M`` itself, so a test gives both ticks M and what follows from it.
     """
 
     x_r: FloatArray
@@ -104,6 +108,7 @@ class RobotState(NamedTuple):
     qd: FloatArray
     torque_limits: FloatArray
     minv_jt: FloatArray
+    m_qd: FloatArray
 
 
 class GuideEval(NamedTuple):

@@ -3,7 +3,8 @@
 The tick runs at every physics step (500 Hz), so its cost decides the env's speed. The numpy
 reference costs about 100 µs per tick in small-array overhead; this numba kernel does the
 same arithmetic in a few µs by looping over guides in compiled code, using closed-form 3×3
-inverses, M⁻¹ Jᵀ from MuJoCo's own factorisation of M, an in-place Cholesky factorisation
+inverses, M⁻¹ Jᵀ and M q̇ from MuJoCo's own sparse M and its factorisation (so the dense M
+is never needed: ``RobotState.m_qd``), an in-place Cholesky factorisation
 for the 6×6 task-space solve, and writing only
 into arrays the caller preallocated. It takes the named tuples of :mod:`.interface`.
 ``error_model="numpy"`` makes a degenerate input give inf/NaN (which the env reports as a
@@ -214,14 +215,10 @@ def tick(
             f_res[r] += f_rem[r]
         removal = params.dt * power
 
-    mqd = work[:nv, nv + 7]
+    mqd = robot.m_qd
     kinetic = 0.0
     for r in range(nv):
-        row = 0.0
-        for c in range(nv):
-            row += robot.M[r, c] * qd[c]
-        mqd[r] = row
-        kinetic += qd[r] * row
+        kinetic += qd[r] * mqd[r]
     kinetic *= 0.5
     b_w = params.wrist_damping
     dissipated += b_w * (xd[0] * xd[0] + xd[1] * xd[1] + xd[2] * xd[2])

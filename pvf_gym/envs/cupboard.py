@@ -51,6 +51,8 @@ DEFAULT_GUIDES = {"spline": "spline_guides.json", "learned": "cupboard_guides.np
 # guide forces of 700 N/m over metres); observations are clipped to them.
 OBS_BOUNDS = np.array([2.0] * 3 + [10.0] * 3 + [2.0] * 3 + [4.0] * 3 + [50.0] * 3)
 _RAIL_SAMPLES = 201
+_NO_DENSE_M = np.zeros((0, 0))
+"""The env's ``RobotState.M``: the tick needs only M⁻¹ Jᵀ and M q̇, which MuJoCo gives."""
 RESET_OPTIONS = ("assistance", "task", "wrist_position", "qvel")
 
 
@@ -161,8 +163,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     (N,) (the weights applied to each guide's spring-damper in eq. 10, each >= 0, any sum:
     the method's in "multi" after the energy tank's share, the one-hot of the task's guide
     in "single", zeros in "none"), `operator_force` (3,)
-    and `assistance_force` (3,) in N, `success` (bool), `lyapunov` (V of eq. 12 with M from
-    `mj_fullM` and the applied weights), `energy` (the storage H = V + the orientation and
+    and `assistance_force` (3,) in N, `success` (bool), `lyapunov` (V of eq. 12 with MuJoCo's M,
+    by `mj_mulM`, and the applied weights), `energy` (the storage H = V + the orientation and
     posture springs' potentials, J), `tank_energy` (T of the energy tank, J; 0 when the tank
     is off), `physics_error` (bool), `physics_warning` (str: the text of MuJoCo's warnings
     during this step, e.g. "Nan, Inf or huge value in QACC at DOF 0. The simulation is
@@ -288,10 +290,11 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         Views into mjData and the controller's buffers stay valid for the env's lifetime.
         """
         n, nv = len(self.guides), self.scene.model.nv
-        self._jacp = np.zeros((3, nv))
-        self._jacr = np.zeros((3, nv))
-        self._M = np.zeros((nv, nv))
+        # J = [J_p; J_r] in one (6, nv) array, so one mj_solveM gives M⁻¹ Jᵀ for all six rows.
+        self._jac = np.zeros((6, nv))
+        self._jacp, self._jacr = self._jac[:3], self._jac[3:]
         self._minv_jt = np.zeros((6, nv))
+        self._m_qd = np.zeros(nv)
         self._means = np.zeros((n, 3))
         self._jac_vm = np.zeros((n, 3))
         self._cov = np.zeros((n, 3, 3))
@@ -309,8 +312,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         site = self.scene.wrist_site_id
         self._robot = RobotState(
             data.site_xpos[site], data.site_xmat[site].reshape(3, 3), self._jacp, self._jacr,
-            self._M, self.scene.gravity, self.scene.bias, data.qpos, data.qvel,
-            self.controller.torque_limits, self._minv_jt,
+            _NO_DENSE_M, self.scene.gravity, self.scene.bias, data.qpos, data.qvel,
+            self.controller.torque_limits, self._minv_jt, self._m_qd,
         )  # fmt: skip
         self._guide_eval = GuideEval(self._means, self._jac_vm, self._cov)
         self._loop_args = self._compiled_loop_args()
@@ -532,7 +535,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         if self._compiled_guides is None:
             return None
         mj = MujocoHandles(
-            scene.model._address, data._address, fn.step1, fn.step2, fn.full_m, fn.jac_site,
+            scene.model._address, data._address, fn.step1, fn.step2, fn.mul_m, fn.jac_site,
             fn.solve_m, scene.wrist_site_id, scene.contact_sensor_adr,
         )  # fmt: skip
         io = LoopArrays(
@@ -549,9 +552,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         """Evaluate all guides at their phases and run the controller on the current state."""
         scene = self.scene
         scene.wrist_jacobian(self._jacp, self._jacr)
-        scene.mass_matrix(self._M)
-        scene.solve_mass(self._minv_jt[:3], self._jacp)
-        scene.solve_mass(self._minv_jt[3:], self._jacr)
+        scene.solve_mass(self._minv_jt, self._jac)
+        scene.mass_times(self._m_qd, scene.data.qvel)
         self.guides.evaluate_into(self.controller.phases, self._means, self._jac_vm, self._cov)
         self.controller.tick(self._robot, self._guide_eval)
 

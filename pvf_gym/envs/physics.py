@@ -9,8 +9,10 @@ physics step
 2. integrates (``mj_step2``), then recomputes kinematics, contacts, gravity and bias forces
    for the new state (``mj_step1``);
 3. counts a collision event if the arm just came into contact with the cupboard;
-4. evaluates the guides at the carts' phases and ticks the controller on the new state,
-   which also advances the phases by eq. (7).
+4. takes the wrist Jacobian J = [J_p; J_r], M⁻¹ Jᵀ and M q̇ from MuJoCo (``mj_jacSite``,
+   one ``mj_solveM`` on MuJoCo's factorisation, ``mj_mulM``: the dense M is never formed),
+   evaluates each guide once at its cart's phase and ticks the controller on the new
+   state, which also advances the phases by eq. (7).
 
 After the loop the controller's outputs describe the state the agent observes.
 :func:`simulate_compiled` runs all of it in one numba call, with MuJoCo's C functions
@@ -48,7 +50,7 @@ class MujocoHandles(NamedTuple):
     data: int
     step1: int
     step2: int
-    full_m: int
+    mul_m: int
     jac_site: int
     solve_m: int
     site: int
@@ -119,15 +121,13 @@ def simulate_compiled(n_steps: int, loop: PhysicsLoop) -> tuple[int, bool, int]:
             new_events += 1
         io.contact[0] = 1 if contact else 0
         collided = collided or contact
-        native.call_ppppi(
-            mj.jac_site, (m, d, robot.jacp.ctypes.data, robot.jacr.ctypes.data, mj.site)
-        )
-        native.call_ppp(mj.full_m, (m, d, robot.M.ctypes.data))
-        # M⁻¹ Jᵀ for the self-motion damper, from the factorisation mj_step1 just made.
-        x = robot.minv_jt.ctypes.data
-        native.call_ppppi(mj.solve_m, (m, d, x, robot.jacp.ctypes.data, 3))
-        native.call_ppppi(mj.solve_m, (m, d, x + 3 * 8 * robot.minv_jt.shape[1],
-                                       robot.jacr.ctypes.data, 3))  # fmt: skip
+        jac = robot.jacp.ctypes.data
+        native.call_ppppi(mj.jac_site, (m, d, jac, robot.jacr.ctypes.data, mj.site))
+        # M⁻¹ Jᵀ and M q̇ for the self-motion damper and the kinetic energy, from the sparse
+        # M and the factorisation mj_step1 just made: one solve for the 6 rows of J (jacp
+        # and jacr are the two halves of one (6, nv) array) and one product.
+        native.call_ppppi(mj.solve_m, (m, d, robot.minv_jt.ctypes.data, jac, 6))
+        native.call_pppp(mj.mul_m, (m, d, robot.m_qd.ctypes.data, robot.qd.ctypes.data))
         evaluate_compiled(packed, state.phases, guides.means, guides.jac_vm, guides.cov)
         kernel.tick(params, robot, guides, state, out, work)
     total_warnings = 0

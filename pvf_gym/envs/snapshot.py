@@ -40,7 +40,7 @@ if TYPE_CHECKING:
     from pvf_gym.envs.cupboard import CupboardEnv
 
 ENV_ARRAYS = (
-    "_jacp", "_jacr", "_M", "_minv_jt", "_means", "_jac_vm", "_cov", "_force", "_obs32",
+    "_jac", "_minv_jt", "_m_qd", "_means", "_jac_vm", "_cov", "_force", "_obs32",
     "_measures", "_goal", "_place", "_contact_state",
 )  # fmt: skip
 """The env's arrays an episode changes, copied in place (the compiled loop holds views)."""

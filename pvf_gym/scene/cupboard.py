@@ -355,6 +355,10 @@ class CupboardScene:
         """Write the dense joint-space inertia matrix M(q) (nv, nv), e.g. for eq. (12)."""
         mujoco.mj_fullM(self.model, self.data, out)
 
+    def mass_times(self, out: FloatArray, vec: FloatArray) -> None:
+        """``out`` = M ``vec`` with MuJoCo's sparse M (``mj_mulM``), the dense M never formed."""
+        mujoco.mj_mulM(self.model, self.data, out, vec)
+
     def solve_mass(self, out: FloatArray, rhs: FloatArray) -> None:
         """``out`` = M⁻¹ ``rhs`` row by row, with MuJoCo's factorisation of M (``mj_solveM``).
 

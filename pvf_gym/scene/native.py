@@ -30,8 +30,9 @@ class MujocoFunctions(NamedTuple):
     """``void mj_step1(const mjModel* m, mjData* d)``"""
     step2: int
     """``void mj_step2(const mjModel* m, mjData* d)``"""
-    full_m: int
-    """``void mj_fullM(const mjModel* m, mjData* d, mjtNum* dst)`` (MuJoCo 4 signature)"""
+    mul_m: int
+    """``void mj_mulM(const mjModel* m, const mjData* d, mjtNum* res, const mjtNum* vec)``:
+    res = M vec with MuJoCo's sparse M, so the dense matrix is never formed"""
     jac_site: int
     """``void mj_jacSite(m, d, mjtNum* jacp, mjtNum* jacr, int site)``"""
     solve_m: int
@@ -60,13 +61,13 @@ def mujoco_functions() -> MujocoFunctions:
         return int(value)
 
     return MujocoFunctions(
-        *(address(n) for n in ("mj_step1", "mj_step2", "mj_fullM", "mj_jacSite", "mj_solveM"))
+        *(address(n) for n in ("mj_step1", "mj_step2", "mj_mulM", "mj_jacSite", "mj_solveM"))
     )
 
 
 call_pp = void_caller("pp")
 """mj_step1 / mj_step2."""
-call_ppp = void_caller("ppp")
-"""mj_fullM."""
+call_pppp = void_caller("pppp")
+"""mj_mulM."""
 call_ppppi = void_caller("ppppi")
 """mj_jacSite, mj_solveM."""
