@@ -36,6 +36,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from agents.limits import LimitRows, Limits
+from agents.numpy_policy import NumpyActor, actor_from_model, read_actor
 from pvf_gym import files
 from pvf_gym.benchmark.operator import BoundOperator, EnvFacts
 from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_FORCE
@@ -92,19 +93,15 @@ def to_env_units(action: NDArray[np.float32], scale: float) -> NDArray[np.float3
 
 
 INFERENCE_ROWS = 32
-"""Rows of every forward pass of a trained policy: inference runs in blocks of this shape.
+"""Rows of every forward pass of a trained policy: inference runs in blocks of at most this.
 
 The batched benchmark must write the same bytes at any batch size, so a row's action may
-not depend on how many rows come with it. torch's float32 kernels choose their blocking by
-the shape of the batch: measured here (torch 2.13 CPU, both shipped policies),
-``model.predict`` on n rows differs from n one-row calls by 6e-8 to 2e-6. At one fixed
-shape a row's bits do not depend on where it sits or on the other rows: rolling the rows
-of a (32, 15) batch, or zeroing all but one, leaves every row's action bit for bit the
-same (with 1 and with 2 torch threads). So every call, a single observation included,
-runs as whole blocks of 32 rows, padded with zeros and split if larger, and a single call
-and a batched one give the same action bit for bit. A one-row call pays for 32 rows,
-which for these small MLPs costs little: 0.64 ms instead of 0.52 ms for PPO, 0.75 instead
-of 0.69 ms for SAC (one thread).
+not depend on how many rows come with it. torch's float32 kernels, and the BLAS under
+numpy, choose their blocking by the shape of the batch and the row's place in it (torch
+2.13: ``model.predict`` on n rows differed from n one-row calls by 6e-8 to 2e-6). The
+policies now run in :mod:`agents.numpy_policy`, which computes every row alone with the
+same operations, so a row's bits depend on nothing else and a block is only a bound on
+the work of one call (no padding rows).
 """
 
 
@@ -159,6 +156,10 @@ class TrainedOperator(BoundOperator):
     reset. Observations are normalised with the training run's frozen statistics first,
     exactly as ``VecNormalize`` did during evaluation.
 
+    ``model`` is an SB3 model, whose actor is exported to numpy here, or an exported
+    :class:`~agents.numpy_policy.NumpyActor` (what :func:`load` reads, without torch); the
+    policy runs in numpy either way.
+
     It is also a batch operator (:class:`~pvf_gym.benchmark.operator.BatchOperator`):
     ``act_batch`` acts for n copies in one call. Every call, single or batched, runs the
     policy in blocks of :data:`INFERENCE_ROWS` rows, so a row's action is the same bits
@@ -176,6 +177,7 @@ class TrainedOperator(BoundOperator):
         epsilon: float = 1e-8,
     ) -> None:
         self.model = model
+        self.actor = model if isinstance(model, NumpyActor) else actor_from_model(model)
         self.name = name
         self.metadata = metadata or {}
         self.obs_mean = obs_mean
@@ -217,20 +219,15 @@ class TrainedOperator(BoundOperator):
     def predict_batch(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
         """The deterministic actions for (n, 15) observations, as (n, 3) float32 in [-1, 1].
 
-        The policy runs on blocks of :data:`INFERENCE_ROWS` rows (zero rows pad the last),
-        so row k's action does not depend on n or on the other rows.
+        The policy runs on blocks of at most :data:`INFERENCE_ROWS` rows, each row alone
+        (:mod:`agents.numpy_policy`), so row k's action does not depend on n or on the other rows.
         """
         x = self.normalize(_rows(obs))
         n = len(x)
         actions = np.empty((n, *ACTION_SHAPE), dtype=np.float32)
-        block = np.empty((INFERENCE_ROWS, *OBS_SHAPE), dtype=np.float64)
         for start in range(0, n, INFERENCE_ROWS):
             rows = x[start : start + INFERENCE_ROWS]
-            block.fill(0.0)
-            block[: len(rows)] = rows
-            out, _ = self.model.policy.predict(block, deterministic=True)
-            out = np.asarray(out, dtype=np.float32).reshape(INFERENCE_ROWS, *ACTION_SHAPE)
-            actions[start : start + len(rows)] = out[: len(rows)]
+            actions[start : start + len(rows)] = self.actor(rows).reshape(len(rows), *ACTION_SHAPE)
         return np.clip(actions, -1.0, 1.0)
 
     def predict(self, obs: NDArray[np.float32]) -> NDArray[np.float32]:
@@ -370,6 +367,8 @@ def load(name: str | os.PathLike[str], device: str = "cpu") -> TrainedOperator |
 
     A model trained under a person's limits (``model.json`` has ``limits``) comes back as
     a :class:`LimitedOperator` that applies them; others as a :class:`TrainedOperator`.
+    The policy's actor is read from the zip into numpy (:mod:`agents.numpy_policy`): loading
+    and acting import neither torch nor stable-baselines3, and ``device`` is unused.
 
     Raises ``FileNotFoundError`` or ``ValueError`` naming the missing or bad file (see
     the module docstring).
@@ -379,21 +378,11 @@ def load(name: str | os.PathLike[str], device: str = "cpu") -> TrainedOperator |
     algo = meta["algo"]
     model_path = folder / MODEL_FILE
     _check_zip(model_path, algo)
-
-    from stable_baselines3 import PPO, SAC
-
-    cls = {"ppo": PPO, "sac": SAC}[algo]
-    try:
-        model = cls.load(str(model_path), device=device)
-    except Exception as exc:  # SB3/torch raise many types for bad content
+    model, obs_shape, act_shape = read_actor(model_path, algo)
+    if obs_shape != OBS_SHAPE or act_shape != ACTION_SHAPE:
         raise ValueError(
-            f"{model_path}: cannot be loaded as a stable-baselines3 {algo.upper()} model "
-            f"({type(exc).__name__}: {exc})"
-        ) from exc
-    if model.observation_space.shape != OBS_SHAPE or model.action_space.shape != ACTION_SHAPE:
-        raise ValueError(
-            f"{model_path}: spaces {model.observation_space.shape} -> "
-            f"{model.action_space.shape} are not Cupboard-v0's {OBS_SHAPE} -> {ACTION_SHAPE}"
+            f"{model_path}: spaces {obs_shape} -> {act_shape} are not Cupboard-v0's "
+            f"{OBS_SHAPE} -> {ACTION_SHAPE}"
         )
 
     mean = var = None

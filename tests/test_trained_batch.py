@@ -93,13 +93,17 @@ def test_batch_rows_equal_single_calls_bit_for_bit(name: str, n: int) -> None:
 @pytest.mark.parametrize("name", SHIPPED_MODES)
 def test_block_path_is_sb3s_policy_and_position_free(name: str) -> None:
     """The blocked inference computes SB3's policy (1e-5) and a row's bits ignore the others."""
+    from stable_baselines3 import PPO, SAC
+
     policy = agents.load(name).policy
     assert isinstance(policy, trained.TrainedOperator)
+    zip_path = trained.operators_root() / name / trained.MODEL_FILE
+    sb3 = {"ppo": PPO, "sac": SAC}[policy.metadata["algo"]].load(str(zip_path), device="cpu")
     rng = np.random.default_rng(3)
     obs = rng.normal(0.0, 0.3, size=(INFERENCE_ROWS + 9, 15)).astype(np.float32)
     actions = policy.predict_batch(obs)
     for k in range(len(obs)):
-        reference, _ = policy.model.predict(policy.normalize(obs[k]), deterministic=True)
+        reference, _ = sb3.predict(policy.normalize(obs[k]), deterministic=True)
         np.testing.assert_allclose(actions[k], np.clip(reference, -1, 1), rtol=0, atol=1e-5)
         assert np.array_equal(policy.predict(obs[k]), actions[k])
     order = rng.permutation(len(obs))
