@@ -165,7 +165,7 @@ def main() -> None:
         print(f"{name:<22} {batch:>5} {n:>8} {steps:>10.1f} {rate:>10.1f} {spread:>13} "
               f"{limit:>7.1f} {rate / limit:>6.2f}")  # fmt: skip
     print(
-        f"peak RSS of this process (every set above, torch included): "
+        f"peak RSS of this process (every set above): "
         f"{resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024:.0f} MB"
     )
     if args.study:

@@ -1,13 +1,20 @@
 """Speed of the env against raw MuJoCo, and of one controller tick, measured in one run.
 
-    .venv/bin/python scripts/bench_env.py [--steps 20000]
+    .venv/bin/python scripts/bench_env.py [--steps 20000] [--repeats 3]
 
 Prints the env's physics steps/s in "multi" mode with the controller ticking at every
 physics step, raw ``mj_step``/s of the scene replaying the same states, their ratio
 (target >= 0.65, goal 0.85), and
 the controller tick time (guide evaluation + fused tick) for N = 1, 2, 8 and 64 guides
 (targets <= 20 µs at N = 2, <= 100 µs at N = 64). Ratios are what to compare across
-machines; the absolute numbers move with the machine's load.
+machines; the absolute numbers move with the machine's load. The ratio is measured
+``--repeats`` times (default 3) and the median shown with the range.
+
+It also splits one physics step of the env's compiled loop into its parts, each timed
+alone in one compiled loop on the env's own state and as a fraction of ``mj_step2`` +
+``mj_step1``: the wrist Jacobian, M⁻¹Jᵀ and M q̇ from MuJoCo, the guides' evaluation and
+the controller tick; and one env step's work around the kernel (``env.step`` against the
+bound kernel call, and building ``info``), per physics step.
 """
 
 from __future__ import annotations
@@ -21,14 +28,97 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 import mujoco
 import numpy as np
+from numba import njit
 
 from pvf_gym.control import ParallelGuideController, kernel
 from pvf_gym.control.interface import GuideEval, RobotState
 from pvf_gym.envs import CupboardEnv
+from pvf_gym.envs.physics import PhysicsLoop
 from pvf_gym.guides import GuideLibrary, GuideSet, SplineGuides, load_guides
+from pvf_gym.guides.compiled import evaluate_compiled
 from pvf_gym.jit import bound_entry_point
 from pvf_gym.paths import asset_path
-from pvf_gym.scene import CupboardScene
+from pvf_gym.scene import CupboardScene, native
+
+PARTS = ("mj_step2 + mj_step1", "mj_jacSite", "mj_solveM (6 rows)", "mj_mulM", "guides", "tick")
+
+
+@njit
+def _time_part(loop: PhysicsLoop, n: int, part: int) -> int:
+    """Run one part of the physics loop ``n`` times on the loop's state (the tick's state
+    restored each time, so every call sees the same inputs)."""
+    mj, robot, st = loop.mj, loop.robot, loop.state
+    m, d = mj.model, mj.data
+    phases = st.phases.copy()
+    weights = st.weights.copy()
+    tank = st.tank[0]
+    for _ in range(n):
+        if part == 0:
+            native.call_pp(mj.step2, (m, d))
+            native.call_pp(mj.step1, (m, d))
+        elif part == 1:
+            native.call_ppppi(
+                mj.jac_site, (m, d, robot.jacp.ctypes.data, robot.jacr.ctypes.data, mj.site)
+            )
+        elif part == 2:
+            native.call_ppppi(mj.solve_m, (m, d, robot.minv_jt.ctypes.data, robot.jacp.ctypes.data, 6))
+        elif part == 3:
+            native.call_pppp(mj.mul_m, (m, d, robot.m_qd.ctypes.data, robot.qd.ctypes.data))
+        elif part == 4:
+            g = loop.guides
+            evaluate_compiled(loop.packed, st.phases, g.means, g.jac_vm, g.cov)
+        else:
+            kernel.tick(loop.params, robot, loop.guides, st, loop.out, loop.work)
+            st.phases[:] = phases
+            st.weights[:] = weights
+            st.tank[0] = tank
+    return n
+
+
+def part_microseconds(repeats: int) -> dict[str, float]:
+    """The median over ``repeats`` of each part's µs per call, on a pushed env's state."""
+    env = CupboardEnv(assistance="multi")
+    env.reset(seed=0)
+    for _ in range(20):
+        env.step(np.array([0.3, 0.0, 0.2], dtype=np.float32))
+    loop = env._loop_args
+    for k in range(len(PARTS)):
+        _time_part(loop, 10, k)
+    times: dict[str, list[float]] = {name: [] for name in PARTS}
+    for _ in range(repeats):
+        for k, name in enumerate(PARTS):
+            n = 500 if k == 0 else 5000
+            start = time.perf_counter()
+            _time_part(loop, n, k)
+            times[name].append((time.perf_counter() - start) / n * 1e6)
+    return {name: float(np.median(t)) for name, t in times.items()}
+
+
+def around_kernel_microseconds(repeats: int, steps: int = 2000) -> tuple[float, float]:
+    """µs per env step of ``env.step`` beyond its bound kernel call, and of building ``info``.
+
+    Both sides step the same env from the same reset, with the same zero action.
+    """
+    env = CupboardEnv(assistance="multi")
+    core = env.core
+    action = np.zeros(3, dtype=np.float32)
+    outside, info = [], []
+    for r in range(repeats):
+        env.reset(seed=r)
+        start = time.perf_counter()
+        for _ in range(steps):
+            core._kernel(core._batch, 0, 1, env.frame_skip, core.buffers)
+        kernel_s = time.perf_counter() - start
+        env.reset(seed=r)
+        start = time.perf_counter()
+        for _ in range(steps):
+            env.step(action)
+        outside.append((time.perf_counter() - start - kernel_s) / steps * 1e6)
+        start = time.perf_counter()
+        for _ in range(steps):
+            core.info(0)
+        info.append((time.perf_counter() - start) / steps * 1e6)
+    return float(np.median(outside)), float(np.median(info))
 
 
 def env_and_raw_rates(n_env_steps: int, seed: int = 0) -> tuple[float, float]:
@@ -136,16 +226,32 @@ def main() -> None:
     parser.add_argument(
         "--steps", type=int, default=3000, help="env steps to time (x10 physics steps)"
     )
+    parser.add_argument("--repeats", type=int, default=3, help="runs of the ratio (median shown)")
     args = parser.parse_args()
+    if args.repeats < 1:
+        parser.error(f"--repeats {args.repeats} must be >= 1")
+    print(f"{os.cpu_count()} cores; load {os.getloadavg()[0]:.2f}")
     env_and_raw_rates(50)  # compile and warm up first
-    env_rate, raw_rate = env_and_raw_rates(args.steps)
-    print(f"raw mj_step/s of the scene        : {raw_rate:10.0f}")
+    runs = [env_and_raw_rates(args.steps, seed=r) for r in range(args.repeats)]
+    ratios = [e / r for e, r in runs]
+    env_rate = float(np.median([e for e, _ in runs]))
+    raw_rate = float(np.median([r for _, r in runs]))
+    print(f"raw mj_step/s of the scene        : {raw_rate:10.0f}   (median of {args.repeats})")
     print(f"env physics steps/s (multi)       : {env_rate:10.0f}")
     print(
-        f"ratio env / raw                   : {env_rate / raw_rate:10.2f}   (target >= 0.65, goal 0.85)"
+        f"ratio env / raw                   : {float(np.median(ratios)):10.2f}   "
+        f"({min(ratios):.2f}-{max(ratios):.2f}; target >= 0.65, goal 0.85)"
     )
     overhead = 1e6 * (1.0 / env_rate - 1.0 / raw_rate)
     print(f"env cost beyond mj_step           : {overhead:10.1f} µs per physics step")
+    parts = part_microseconds(max(args.repeats, 3))
+    step = parts[PARTS[0]]
+    print("one physics step of the compiled loop, each part alone (median µs, / step2+step1):")
+    for name, us in parts.items():
+        print(f"  {name:<22}: {us:8.2f} µs  {us / step:6.3f}")
+    outside, info = around_kernel_microseconds(max(args.repeats, 3))
+    print(f"env.step beyond its kernel call   : {outside:8.1f} µs per env step "
+          f"({outside / 10:.1f} per physics step), of which info {info:.1f}")  # fmt: skip
     kind = "GMR library" if _has_learned() else "spline guides"
     for n in (1, 2, 8, 64):
         us = tick_microseconds(n, repeats=2000)
