@@ -97,7 +97,8 @@ def part_microseconds(repeats: int) -> dict[str, float]:
 def around_kernel_microseconds(repeats: int, steps: int = 2000) -> tuple[float, float]:
     """µs per env step of ``env.step`` beyond its bound kernel call, and of building ``info``.
 
-    Both sides step the same env from the same reset, with the same zero action.
+    The bound kernel call and ``env.step`` (zero action) alternate on the same env, each
+    timed alone, so both see the same states and the same machine load.
     """
     env = CupboardEnv(assistance="multi")
     core = env.core
@@ -105,15 +106,15 @@ def around_kernel_microseconds(repeats: int, steps: int = 2000) -> tuple[float, 
     outside, info = [], []
     for r in range(repeats):
         env.reset(seed=r)
-        start = time.perf_counter()
+        kernel_s = step_s = 0.0
         for _ in range(steps):
+            start = time.perf_counter()
             core._kernel(core._batch, 0, 1, env.frame_skip, core.buffers)
-        kernel_s = time.perf_counter() - start
-        env.reset(seed=r)
-        start = time.perf_counter()
-        for _ in range(steps):
+            kernel_s += time.perf_counter() - start
+            start = time.perf_counter()
             env.step(action)
-        outside.append((time.perf_counter() - start - kernel_s) / steps * 1e6)
+            step_s += time.perf_counter() - start
+        outside.append((step_s - kernel_s) / steps * 1e6)
         start = time.perf_counter()
         for _ in range(steps):
             core.info(0)
