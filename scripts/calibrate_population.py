@@ -82,7 +82,7 @@ from agents.human import (
 from agents.person import DRAW_RANGES, RANGES, check_ranges, person_of_seed
 from pvf_gym.benchmark import run_episode
 from pvf_gym.benchmark.measures import episode_measures
-from pvf_gym.benchmark.report import PAPER_FIG4
+from pvf_gym.benchmark.report import FIG4_TOLERANCE, PAPER_FIG4, relative_to_paper
 from pvf_gym.files import write_json_atomic
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -253,7 +253,7 @@ PEOPLE_FITTED = {"speed": 0.25, "route_scatter": 0.5, "route_bow": 0.5}
 PEOPLE_START = {"speed": 0.25, "route_scatter": 0.0125, "route_bow": 0.03}
 """Where the search starts: the centres of ``agents.person.DRAW_RANGES``."""
 MODES = ("none", "single", "multi")
-TOLERANCE = 0.30
+TOLERANCE = FIG4_TOLERANCE
 """A cell is within the goal when |fitted − paper| <= 30 % of the paper's value."""
 
 
@@ -348,7 +348,7 @@ def prediction_table(means: dict[tuple[str, str, str], float]) -> tuple[str, lis
             for measure in ("time_s", "tracking_error_cm"):
                 paper = paper_value(shelf, mode, measure)
                 sim = means[(shelf, mode, measure)]
-                rel = (sim - paper) / paper
+                rel = relative_to_paper(sim, paper)
                 ok = abs(rel) <= TOLERANCE
                 kind = "fitted" if mode == "none" else "predicted"
                 lines.append(

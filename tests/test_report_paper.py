@@ -15,7 +15,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import pytest  # noqa: E402
 
 from pvf_gym.benchmark.outputs import write_outputs  # noqa: E402
-from pvf_gym.benchmark.report import PANELS, PAPER_FIG4, _plot_row, paper_tasks  # noqa: E402
+from pvf_gym.benchmark.report import PANELS, PAPER_FIG4, _plot_row, fig4_lines, paper_tasks  # noqa: E402
 from pvf_gym.control import ASSISTANCE_MODES  # noqa: E402
 from pvf_gym.paths import asset_path  # noqa: E402
 
@@ -126,3 +126,31 @@ def test_write_outputs_reads_the_scene_from_design_json(
     monkeypatch.setattr(outputs, "plot_figure", lambda *a, **k: seen.append(a[3]))
     write_outputs(_run_folder(tmp_path, tasks, env_kwargs), 0, "t")
     assert seen == [SHIPPED if drawn else {}]
+
+
+def test_fig4_cells_beside_the_paper_by_hand() -> None:
+    """Every simulated cell 2.0: relative (2 − p) / p per paper value, within when <= 30 %."""
+    summary = _summary(["upper", "lower"])
+    for task in summary["groups"].values():
+        for cells in task.values():
+            for key in cells:
+                cells[key] = {"mean": 2.0, "std": 0.1, "n": 2}
+    lines = fig4_lines(summary, SHIPPED)
+    table = [line for line in lines if line.startswith("| Task")]
+    assert len(table) == 12
+    paper = [v for key in PAPER_FIG4 for values in PAPER_FIG4[key].values() for v in values]
+    within = sum(abs(2.0 - p) / p <= 0.30 for p in paper)
+    # out: 3.3 s (−39 %), 3.0 cm (−33 %), 5.2 cm (−62 %); the other 9 are within
+    assert within == 9 and f"{within} of 12 cells within ±30%" in "\n".join(lines)
+    assert "| Task 2 | upper | none | tracking error, mean [cm] | 5.20 | 2.00 | -62% | no |" in table
+    assert "| Task 1 | lower | single | execution time [s] | 1.70 | 2.00 | +18% | yes |" in table
+    assert fig4_lines(summary, {}) == []
+
+
+def test_table_md_holds_fig4_only_on_the_papers_scene(tmp_path: Path) -> None:
+    (tmp_path / "a").mkdir()
+    (tmp_path / "b").mkdir()
+    shipped = write_outputs(_run_folder(tmp_path / "a", ["upper", "lower"], {}), 0, "t")
+    assert "## Beside the paper's Fig. 4" in shipped
+    mine = write_outputs(_run_folder(tmp_path / "b", ["high", "low"], {"guides": "mine.npz"}), 0, "t")
+    assert "Fig. 4" not in mine

@@ -58,21 +58,24 @@ def report_set(
     title: str,
     groups: Mapping[str, str] | None,
     by: str = "operator",
+    paper: Mapping[str, str] | None = None,
 ) -> tuple[dict[str, Any], dict[str, Any], str, str, dict[str, dict[str, Any]]]:
     """(summary, stats, table markdown, main table, figure facets) of one method's rows,
-    pooled or by group (``by`` names the grouping: operator, or reliance terciles)."""
+    pooled or by group (``by`` names the grouping: operator, or reliance terciles);
+    ``paper`` places the paper's Fig. 4 (:func:`pvf_gym.benchmark.report.paper_tasks`)."""
     if groups is None:
         summary = summarise(rows, tasks)
         stats = compare(rows, seed=seed, tasks=tasks)
         brief = "\n".join(main_table_lines(summary, title))
-        return summary, stats, table_markdown(summary, stats, title), brief, {"": summary}
+        return summary, stats, table_markdown(summary, stats, title, paper), brief, {"": summary}
     split = split_by_group(rows, groups)
     summaries = {g: summarise(sel, tasks) for g, sel in split.items()}
     stat_sets = {g: compare(sel, seed=seed, tasks=tasks) for g, sel in split.items()}
     head = {"format_version": STATS_FORMAT_VERSION, "by": by,
             "operator_groups": dict(groups)}  # fmt: skip
     table = "\n".join(
-        table_markdown(summaries[g], stat_sets[g], f"{title}: {by} group {g}") for g in split
+        table_markdown(summaries[g], stat_sets[g], f"{title}: {by} group {g}", paper)
+        for g in split
     )
     brief = "\n".join(
         line for g in split
@@ -110,9 +113,11 @@ def write_outputs(
         named = (
             f"{title} (multi: method {methods[0]})" if methods and methods != [DEFAULT_METHOD] else title
         )
-        summary, stats, table, brief, facets = report_set(rows, seed, tasks, named, groups, by)
+        summary, stats, table, brief, facets = report_set(rows, seed, tasks, named, groups, by,
+                                                          paper)  # fmt: skip
     else:
-        parts = {m: report_set(rows_of_method(rows, m), seed, tasks, f"{title}: method {m}", groups, by)
+        parts = {m: report_set(rows_of_method(rows, m), seed, tasks, f"{title}: method {m}", groups, by,
+                               paper)
                  for m in methods}  # fmt: skip
         head = {"format_version": STATS_FORMAT_VERSION, "by_method": methods}
         pairwise = compare_methods(rows, seed=seed, tasks=tasks, methods=methods)

@@ -21,6 +21,10 @@ PAPER_FIG4 = {
 """Means read from the text of Raiola et al. 2015, Section VI.B, per mode (none, single,
 multi). The paper numbers its tasks 1 and 2 without saying which shelf each is."""
 
+FIG4_TOLERANCE = 0.30
+"""A simulated Fig. 4 cell agrees with the paper's when |sim − paper| <= 30 % of the paper's:
+a pilot study of four users reports means without spread, so a closer match means little."""
+
 SHIPPED_SCENE = "cupboard.xml"
 """The two-shelf cupboard: the only shipped scene whose tasks are the paper's two shelves."""
 
@@ -163,8 +167,51 @@ def main_table_lines(summary: dict[str, Any], title: str) -> list[str]:
     return lines
 
 
-def table_markdown(summary: dict[str, Any], stats: dict[str, Any], title: str) -> str:
-    """The main table (:func:`main_table_lines`), then the paired comparisons and models."""
+def relative_to_paper(simulated: float, paper: float) -> float:
+    """(sim − paper) / paper: how far a simulated Fig. 4 cell lies from the paper's value."""
+    return (simulated - paper) / paper
+
+
+def fig4_lines(summary: dict[str, Any], paper: Mapping[str, str]) -> list[str]:
+    """The 12 cells of the paper's Fig. 4 beside this run's means, where its tasks are.
+
+    ``paper`` maps the paper's task to ours (:func:`paper_tasks`); empty, no section. Each
+    cell is within :data:`FIG4_TOLERANCE` of the paper's value or not, and the count heads it.
+    """
+    groups = summary["groups"]
+    rows, within = [], 0
+    for key in PAPER_FIG4:
+        for paper_task, values in PAPER_FIG4[key].items():
+            ours = paper.get(paper_task)
+            if ours is None or ours not in groups:
+                continue
+            for mode, value in zip(ASSISTANCE_MODES, values, strict=True):
+                entry = groups[ours].get(mode, {}).get(key)
+                if not entry or entry.get("mean") is None:
+                    continue
+                rel = relative_to_paper(float(entry["mean"]), value)
+                ok = abs(rel) <= FIG4_TOLERANCE
+                within += ok
+                rows.append(f"| {paper_task} | {ours} | {mode} | {MEASURE_NAMES[key]} | "
+                            f"{value:.2f} | {entry['mean']:.2f} | {rel:+.0%} | "
+                            f"{'yes' if ok else 'no'} |")  # fmt: skip
+    if not rows:
+        return []
+    return ["", "## Beside the paper's Fig. 4", "",
+            f"{within} of {len(rows)} cells within ±{FIG4_TOLERANCE:.0%} of the paper's mean "
+            "(Raiola et al. 2015, Section VI.B).", "",
+            "| paper task | our task | mode | measure | paper | simulated | relative | within |",
+            "|---|---|---|---|---|---|---|---|", *rows]  # fmt: skip
+
+
+def table_markdown(
+    summary: dict[str, Any],
+    stats: dict[str, Any],
+    title: str,
+    paper: Mapping[str, str] | None = None,
+) -> str:
+    """The main table (:func:`main_table_lines`), then the paired comparisons and models,
+    and, on the paper's scene (``paper``: :func:`paper_tasks`), its Fig. 4 beside the run."""
     lines = main_table_lines(summary, title)
     lines += ["## Paired comparisons", "",
               f"Paired on {stats['pairing']}. Δ = b − a with a {stats['ci']}; "
@@ -194,6 +241,7 @@ def table_markdown(summary: dict[str, Any], stats: dict[str, Any], title: str) -
         )
         lines.append(f"- {c['task']}, {MEASURE_NAMES[c['measure']]}: Δ = {_delta(c)}, "
                      f"p (Holm) = {_fmt_p(c['p_holm'])} → {verdict}.")  # fmt: skip
+    lines += fig4_lines(summary, paper or {})
     return "\n".join(lines) + "\n"
 
 
