@@ -22,8 +22,9 @@ PAPER_FIG4 = {
 multi). The paper numbers its tasks 1 and 2 without saying which shelf each is."""
 
 FIG4_TOLERANCE = 0.30
-"""A simulated Fig. 4 cell agrees with the paper's when |sim − paper| <= 30 % of the paper's:
-a pilot study of four users reports means without spread, so a closer match means little."""
+"""A simulated Fig. 4 cell agrees with the paper's when it lies within 30 % of the paper's
+value (:func:`relative_to_paper`): a pilot study of four users reports means without spread,
+so a closer match means little."""
 
 SHIPPED_SCENE = "cupboard.xml"
 """The two-shelf cupboard: the only shipped scene whose tasks are the paper's two shelves."""
