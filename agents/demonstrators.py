@@ -29,33 +29,14 @@ import numpy as np
 
 import pvf_gym
 from agents.person import make_person
-from pvf_gym.guides import DemoSet, SplineGuides
-from pvf_gym.scene import CupboardScene
+from agents.teacher import START_NOISE, clean_demo, demo_set, demo_tasks, scene_task_guides
+from pvf_gym.guides import DemoSet
 
-START_NOISE = 0.02
-"""Joint noise at the start of each demo, rad (about ±2 cm at the wrist): a demonstrator
-takes the robot where it was left, not at one exact pose."""
 DEMOS_PER_PERSON = 2
 """Demonstrations each person gives of each task (see the module docstring)."""
 DEMONSTRATOR_SEED = 7001
 """Seed of the demonstrators' population, apart from the benchmark users' (``--seed 0``)
 and the calibration's (12345), so no demonstrator is a user."""
-
-
-def scene_task_guides(xml_file: str | os.PathLike[str] | None = None) -> SplineGuides:
-    """Straight rails from the home wrist position to each of the scene's goal sites.
-
-    A scene without learned guides yet still defines its tasks by its ``goal_<task>`` sites,
-    but the env's tasks are its guides. These placeholder rails, named after the scene's
-    tasks, make them the env's tasks; in "none" mode, where people demonstrate, they exert
-    no force, and people never read them.
-    """
-    scene = CupboardScene(xml_file)
-    if not scene.tasks:
-        raise ValueError(f"{scene.xml_path} defines no tasks (no goal_<task> sites) to demonstrate")
-    start = scene.wrist_position.copy()
-    rails = [np.array([start, scene.goal_position(t)]) for t in scene.tasks]
-    return SplineGuides(rails, [0.03] * len(rails), list(scene.tasks), source=str(scene.xml_path))
 
 
 def record_demonstrations(
@@ -83,11 +64,7 @@ def record_demonstrations(
         pvf_gym.ENV_ID, assistance="none", reset_noise_scale=START_NOISE,
         xml_file=xml_file, guides=guides,
     )  # fmt: skip
-    tasks = tuple(env.unwrapped.tasks) if tasks is None else tuple(tasks)
-    unknown = [t for t in tasks if t not in env.unwrapped.tasks]
-    if unknown:
-        raise ValueError(f"unknown tasks {unknown}; the scene's tasks: {env.unwrapped.tasks}")
-    dt = float(env.unwrapped.dt)
+    tasks = demo_tasks(env, tasks)
     trajectories, labels, who = [], [], []
     for t_index, task in enumerate(tasks):
         rng = np.random.default_rng([seed, t_index])
@@ -99,27 +76,13 @@ def record_demonstrations(
             person_index = kept // per_person
             person = make_person(seed=[seed, person_index], env=env, change_of_mind=0.0,
                                  name=f"demonstrator{person_index}")  # fmt: skip
-            episode_seed = int(rng.integers(2**31))
-            obs, info = env.reset(seed=episode_seed, options={"task": task})
-            person.reset(seed=episode_seed)
-            positions = [info["ee_position"]]
-            terminated = truncated = False
-            while not (terminated or truncated):
-                obs, _, terminated, truncated, info = env.step(person(obs, info))
-                positions.append(info["ee_position"])
-            if info["success"] and info["n_collisions"] == 0:
-                trajectories.append(np.array(positions))
+            demo = clean_demo(env, person, task, int(rng.integers(2**31)))
+            if demo is not None:
+                trajectories.append(demo)
                 labels.append(task)
                 who.append(person.name)
                 kept += 1
     env.close()
-    return DemoSet(
-        trajectories=trajectories,
-        times=[np.arange(len(t)) * dt for t in trajectories],
-        dt=dt,
-        tasks=labels,
-        meta={"recorded_by": "agents.demonstrators.record_demonstrations", "seed": seed,
-              "per_task": per_task, "per_person": per_person, "demonstrators": who,
-              "assistance": "none", "rate_hz": round(1.0 / dt),
-              "scene": str(env.unwrapped.scene.xml_path.name)},
-    )  # fmt: skip
+    return demo_set(env, trajectories, labels,
+                    {"recorded_by": "agents.demonstrators.record_demonstrations", "seed": seed,
+                     "per_task": per_task, "per_person": per_person, "demonstrators": who})  # fmt: skip

@@ -11,14 +11,18 @@ runs with ``frame_skip=1`` so every physics step is an env step.
 from __future__ import annotations
 
 import os
+from typing import Any
 
 import gymnasium as gym
 import numpy as np
+from numpy.typing import NDArray
 
 import pvf_gym
 from agents.human import HumanParams, ScriptedHuman
 from pvf_gym.guides import DemoSet, SplineGuides
 from pvf_gym.scene import CupboardScene
+
+FloatArray = NDArray[np.float64]
 
 TEACHER_RANGES: dict[str, tuple[float, float]] = {
     "speed": (0.15, 0.25),
@@ -54,6 +58,46 @@ def scene_task_guides(xml_file: str | os.PathLike[str] | None = None) -> SplineG
     return SplineGuides(rails, [0.03] * len(rails), list(scene.tasks), source=str(scene.xml_path))
 
 
+def clean_demo(env: Any, operator: Any, task: str, seed: int) -> FloatArray | None:
+    """One demonstration of ``task``: the wrist positions after reset and each step, (T+1, 3).
+
+    None when it is not clean (the object was not placed, or the cupboard was bumped): a
+    demo that collided or failed teaches the learner a path nobody should follow.
+    """
+    obs, info = env.reset(seed=seed, options={"task": task})
+    operator.reset(seed=seed)
+    positions = [info["ee_position"]]
+    terminated = truncated = False
+    while not (terminated or truncated):
+        obs, _, terminated, truncated, info = env.step(operator(obs, info))
+        positions.append(info["ee_position"])
+    return np.array(positions) if info["success"] and info["n_collisions"] == 0 else None
+
+
+def demo_tasks(env: Any, tasks: tuple[str, ...] | None) -> tuple[str, ...]:
+    """The tasks to demonstrate: ``tasks``, or all of the env's; a ValueError names unknown ones."""
+    chosen = tuple(env.unwrapped.tasks) if tasks is None else tuple(tasks)
+    unknown = [t for t in chosen if t not in env.unwrapped.tasks]
+    if unknown:
+        raise ValueError(f"unknown tasks {unknown}; the scene's tasks: {env.unwrapped.tasks}")
+    return chosen
+
+
+def demo_set(
+    env: Any, trajectories: list[FloatArray], labels: list[str], meta: dict[str, Any]
+) -> DemoSet:
+    """The recorded demos as a :class:`DemoSet` at the env's rate, ``meta`` with the scene."""
+    dt = float(env.unwrapped.dt)
+    return DemoSet(
+        trajectories=trajectories,
+        times=[np.arange(len(t)) * dt for t in trajectories],
+        dt=dt,
+        tasks=labels,
+        meta={**meta, "assistance": "none", "rate_hz": round(1.0 / dt),
+              "scene": str(env.unwrapped.scene.xml_path.name)},
+    )  # fmt: skip
+
+
 def record_demonstrations(
     per_task: int = 10,
     seed: int = 0,
@@ -75,10 +119,7 @@ def record_demonstrations(
         pvf_gym.ENV_ID, assistance="none", frame_skip=1, reset_noise_scale=START_NOISE,
         max_episode_steps=5000, xml_file=xml_file, guides=guides,
     )  # fmt: skip
-    tasks = tuple(env.unwrapped.tasks) if tasks is None else tuple(tasks)
-    unknown = [t for t in tasks if t not in env.unwrapped.tasks]
-    if unknown:
-        raise ValueError(f"unknown tasks {unknown}; the scene's tasks: {env.unwrapped.tasks}")
+    tasks = demo_tasks(env, tasks)
     dt = float(env.unwrapped.dt)
     trajectories, labels = [], []
     for task in tasks:
@@ -89,25 +130,11 @@ def record_demonstrations(
                 raise RuntimeError(f"teacher failed too often on task {task!r}")
             params = HumanParams(**{k: float(rng.uniform(*r)) for k, r in TEACHER_RANGES.items()})
             teacher = ScriptedHuman(params, dt=dt, name="teacher")
-            episode_seed = int(rng.integers(2**31))
-            obs, info = env.reset(seed=episode_seed, options={"task": task})
-            teacher.reset(seed=episode_seed)
-            positions = [info["ee_position"]]
-            terminated = truncated = False
-            while not (terminated or truncated):
-                obs, _, terminated, truncated, info = env.step(teacher(obs, info))
-                positions.append(info["ee_position"])
-            if info["success"] and info["n_collisions"] == 0:
-                trajectories.append(np.array(positions))
+            demo = clean_demo(env, teacher, task, int(rng.integers(2**31)))
+            if demo is not None:
+                trajectories.append(demo)
                 labels.append(task)
                 kept += 1
     env.close()
-    return DemoSet(
-        trajectories=trajectories,
-        times=[np.arange(len(t)) * dt for t in trajectories],
-        dt=dt,
-        tasks=labels,
-        meta={"recorded_by": "agents.teacher.record_demonstrations", "seed": seed,
-              "per_task": per_task, "assistance": "none", "rate_hz": round(1.0 / dt),
-              "scene": str(env.unwrapped.scene.xml_path.name)},
-    )  # fmt: skip
+    return demo_set(env, trajectories, labels, {"recorded_by": "agents.teacher.record_demonstrations",
+                                                "seed": seed, "per_task": per_task})  # fmt: skip
