@@ -8,9 +8,10 @@ reduced to what a policy can imitate exactly:
 
 * it acts on the **same delayed observation** the policy sees (wrist, velocity and goal
   ``delay_s`` old) and predicts the present wrist as x + ẋ·delay;
-* it follows the **task's demonstrated route**: the mean path of the task's guide
-  (``env.unwrapped.rails``), chosen as the route whose end is nearest the observed goal,
-  so it needs no task label and works for any scene and library;
+* it follows the **task's route as a person plans it** from the scene's geometry, never
+  the guides (:meth:`RouteTeacher.from_env`: :meth:`agents.person.Person.via_points` from
+  the home wrist, unscattered), chosen as the route whose end is nearest the observed
+  goal, so it needs no task label and works for any scene and library;
 * pure pursuit along it: a carrot ``lookahead`` m ahead of the wrist's closest point,
   a speed along the tangent that falls off as √(2 a · distance to go), and at the end
   the goal itself, pulled with F = K (carrot − x̂) + D (v_des − ẋ), saturated at the
@@ -28,6 +29,9 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from agents.person import Person, PersonParams
+from agents.scene_map import home_wrist
+from pvf_gym.benchmark.operator import bind_operator
 from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_GOAL, OBS_VELOCITY, OBS_WRIST
 
 FloatArray = NDArray[np.float64]
@@ -77,11 +81,19 @@ class RouteTeacher:
 
     @classmethod
     def from_env(cls, env: Any, **kwargs: Any) -> RouteTeacher:
-        """The teacher of ``env``'s tasks: the mean paths of their guides."""
+        """The teacher of ``env``'s tasks: routes planned from the scene, never the guides.
+
+        Each task's route is the one a person of the default parameters plans from the
+        home wrist to its goal (:meth:`agents.person.Person.via_points`, no scatter and no
+        habit, the endpoint aim drawn from a fixed seed): the scene's furniture
+        (:mod:`agents.scene_map`) and the task's goal are all it reads.
+        """
         base = env.unwrapped
-        rails = base.rails
-        names = list(base.guide_names)
-        routes = [rails[names.index(task)] for task in base.tasks]
+        person = Person(PersonParams(route_scatter=0.0))
+        bind_operator(person, env)
+        start = home_wrist(base.scene)
+        rng = np.random.default_rng(0)
+        routes = [person.via_points(start, person.goals[task], rng) for task in base.tasks]
         return cls(routes, max_force=float(base.max_force), **kwargs)
 
     name = "route_teacher"

@@ -95,6 +95,15 @@ def segment_hits_boxes(
     return bool(segments_hit_boxes(a[None], b[None], centers, rotations, halves)[0])
 
 
+def home_wrist(scene: object) -> FloatArray:
+    """The wrist's position at the scene's ``home`` pose, m (a fresh MjData: no episode state)."""
+    model: mujoco.MjModel = scene.model  # type: ignore[attr-defined]
+    data = mujoco.MjData(model)
+    data.qpos[scene.qpos_ids] = scene.home_qpos  # type: ignore[attr-defined]
+    mujoco.mj_kinematics(model, data)
+    return np.array(data.site_xpos[scene.wrist_site_id])  # type: ignore[attr-defined]
+
+
 @dataclass(frozen=True)
 class SceneMap:
     """The obstacles of a scene and the held object's offset from the wrist.

@@ -35,7 +35,9 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from agents.body import BodyOperator
 from agents.limits import LimitRows, Limits
+from agents.person import PersonParams
 from pvf_gym import files
 from pvf_gym.benchmark.operator import BoundOperator, EnvFacts
 from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_FORCE
@@ -59,7 +61,7 @@ def trained_max_force(metadata: dict[str, Any]) -> float:
 
     The limits record holds it; otherwise the training env's kwargs, else the env's default.
     """
-    limits = metadata.get("limits") or {}
+    limits = metadata.get("limits") or metadata.get("body") or {}
     if "max_force" in limits:
         return float(limits["max_force"])
     env_kwargs = (metadata.get("config") or {}).get("env_kwargs") or {}
@@ -347,6 +349,17 @@ def limited(policy: TrainedOperator, record: dict[str, Any]) -> LimitedOperator:
     return LimitedOperator(policy, limits, float(record["dt"]), float(record["max_force"]))
 
 
+def embodied(policy: TrainedOperator, record: dict[str, Any]) -> BodyOperator:
+    """``policy`` in the human body of a ``model.json`` ``body`` record (:mod:`agents.body`)."""
+    return BodyOperator(
+        policy,
+        PersonParams(**record["person"]),
+        float(record["reach"]),
+        list(record["scenes"]),
+        float(record["max_force"]),
+    )
+
+
 def operators_root() -> Path | None:
     """The shipped ``operators/`` folder, or None when no model is shipped."""
     try:
@@ -365,11 +378,15 @@ def available() -> list[str]:
     )
 
 
-def load(name: str | os.PathLike[str], device: str = "cpu") -> TrainedOperator | LimitedOperator:
+def load(
+    name: str | os.PathLike[str], device: str = "cpu"
+) -> TrainedOperator | LimitedOperator | BodyOperator:
     """Load a shipped operator by name, or any model folder (or its ``model.zip``) by path.
 
-    A model trained under a person's limits (``model.json`` has ``limits``) comes back as
-    a :class:`LimitedOperator` that applies them; others as a :class:`TrainedOperator`.
+    A model trained in a human body (``model.json`` has ``body``) comes back as a
+    :class:`~agents.body.BodyOperator` acting through that body, on the scenes it was
+    trained on; one trained under a person's limits (``limits``) as a
+    :class:`LimitedOperator` that applies them; others as a :class:`TrainedOperator`.
 
     Raises ``FileNotFoundError`` or ``ValueError`` naming the missing or bad file (see
     the module docstring).
@@ -403,6 +420,11 @@ def load(name: str | os.PathLike[str], device: str = "cpu") -> TrainedOperator |
         mean, var = _read_stats(folder / NORM_FILE)
         kwargs = {"clip_obs": float(norm["clip_obs"]), "epsilon": float(norm["epsilon"])}
     policy = TrainedOperator(model, folder.name, meta, mean, var, **kwargs)
+    if meta.get("body"):
+        try:
+            return embodied(policy, meta["body"])
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ValueError(f"{folder / META_FILE}: bad body record: {exc}") from exc
     if meta.get("limits"):
         try:
             return limited(policy, meta["limits"])

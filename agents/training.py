@@ -51,6 +51,7 @@ from agents.limits import (
     HumanLimits,
     Limits,
 )
+from agents.body import HumanBody
 from agents.pretrain import AnchoredOptimizer, actor_parameters, pretrain
 from agents.route import RouteTeacher
 from agents.trained import (
@@ -59,6 +60,7 @@ from agents.trained import (
     MODEL_FILE,
     NORM_FILE,
     TrainedOperator,
+    embodied,
     limited,
     write_json_atomic,
 )
@@ -70,6 +72,7 @@ from agents.training_config import (
     EVAL_SEED_BASE,
     RUN_FILE,
     TrainConfig,
+    body_meta,
     limits_meta,
     versions,
 )
@@ -132,6 +135,20 @@ def make_env(
     return _SuccessInfo(env)
 
 
+def make_body_env(config: TrainConfig, env_id: str) -> gym.Env[Any, Any]:
+    """One training env of a ``human`` body run: ``env_id`` in a :class:`~agents.body.HumanBody`.
+
+    The body draws the mode per episode and rewards the human cost; the time limit is
+    inside it (module level, so SubprocVecEnv can pickle the factory).
+    """
+    import pvf_gym  # noqa: F401  (registers the env in a fresh worker interpreter)
+
+    env = gym.make(env_id, max_episode_steps=config.max_episode_steps, **config.env_kwargs)
+    body = HumanBody(env, modes=config.modes, mode_weights=config.mode_weights or None,
+                     cost=config.human_cost(), reach=config.reach, **config.person)  # fmt: skip
+    return _SuccessInfo(body)
+
+
 def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
     """``n_envs`` envs in a VecMonitor (episode returns, lengths and success for the logs)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
@@ -146,6 +163,10 @@ def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
         config.mode_weights,
     )
     fns = [factory] * n_envs
+    if config.human:
+        scenes = config.env_ids
+        fns = [functools.partial(make_body_env, config, scenes[i % len(scenes)])
+               for i in range(n_envs)]  # fmt: skip
     if kind == "native":
         from agents.vector import NativeVecEnv
 
@@ -258,19 +279,21 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
         _close_interrupted_segment(segments, ckpt_path, ckpt_steps)
 
     venv = _vec_env(config, config.n_envs, config.vec_env)
-    eval_env = _vec_env(config, 1, "dummy")
+    # A --modes run draws its curve from its own episodes (ModeCurve): no eval env.
+    eval_env = None if config.modes else _vec_env(config, 1, "dummy")
     if ckpt_path is not None:
         if config.normalize:
             venv = VecNormalize.load(str(norm_ckpt), venv)
             venv.training = True
     elif config.normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=config.hparams["gamma"])
-    if config.normalize:
+    if config.normalize and eval_env is not None:
         # Evaluation sees observations normalised by the training statistics (synced by
         # EvalCallback) and the env's raw rewards.
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
     venv.seed(config.seed)
-    eval_env.seed(config.seed + 1)
+    if eval_env is not None:
+        eval_env.seed(config.seed + 1)
 
     if ckpt_path is not None:
         model = algo_cls[config.algo].load(str(ckpt_path), env=venv, device="cpu")
@@ -354,12 +377,16 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
     if config.normalize:
         norm_meta = _save_obs_stats(venv, out / NORM_FILE)
     venv.close()
-    eval_env.close()
+    if eval_env is not None:
+        eval_env.close()
 
     operator: Any = TrainedOperator.from_files(out, model, norm_meta)
-    limits_record = limits_meta(config)
+    limits_record = None if config.human else limits_meta(config)
+    body_record = body_meta(config) if config.human else None
     if limits_record is not None:
         operator = limited(operator, limits_record)
+    if body_record is not None:
+        operator = embodied(operator, body_record)
     evaluation = evaluate(operator, config)
     segment.update(to_timesteps=int(model.num_timesteps), wall_time_s=round(train_wall, 1))
     all_segments = segments + [segment]
@@ -379,6 +406,8 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
         "final_eval_wall_time_s": round(time.time() - start - train_wall, 1),
         "evaluation": evaluation,
         "limits": limits_record,
+        "body": body_record,
+        "scenes": body_record["env_ids"] if body_record else [pvf_gym.ENV_ID],
         "pretraining": pretraining,
         "modes": list(config.modes),
         "learning_curve": read_curve(out),

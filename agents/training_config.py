@@ -23,8 +23,21 @@ from agents.limits import (
     DEFAULT_FORCE_RATE_N_PER_S,
     Limits,
 )
+from agents.body import REACH, body_params
+from agents.human_cost import HumanCost
 from agents.pretrain import PretrainConfig
 from pvf_gym.control import ASSISTANCE_MODES
+
+BODIES = ("human", "limits")
+"""What stands between the policy and the wrist in a ``--modes`` run: ``human`` (the arm of
+:mod:`agents.person` and the human cost, :class:`agents.body.HumanBody`) or ``limits`` (a
+force command under :class:`agents.limits.HumanLimits` and the env's reward, which measures
+progress along the task's guide)."""
+
+
+def registered_scenes() -> list[str]:
+    """Every registered scene's env id: ``Cupboard-v0`` and :data:`pvf_gym.SCENE_ENVS`."""
+    return [pvf_gym.ENV_ID, *pvf_gym.SCENE_ENVS]
 
 ALGOS = ("ppo", "sac")
 RUN_FILE = "run.json"
@@ -44,8 +57,8 @@ DEFAULT_HPARAMS: dict[str, dict[str, Any]] = {
         "clip_range": 0.2,
         "ent_coef": 0.0,
     },
-    # One gradient step per vector step (i.e. per n_envs transitions) keeps SAC within
-    # the time box on one core; small nets for the same reason.
+    # One gradient step per two vector steps (2 × n_envs transitions) keeps SAC within
+    # the time box on one shared core; small nets for the same reason.
     "sac": {
         "learning_rate": 1e-3,
         "buffer_size": 300_000,
@@ -53,7 +66,7 @@ DEFAULT_HPARAMS: dict[str, dict[str, Any]] = {
         "batch_size": 256,
         "tau": 0.01,
         "gamma": 0.98,
-        "train_freq": 1,
+        "train_freq": 2,
         "gradient_steps": 1,
     },
 }
@@ -102,8 +115,31 @@ class TrainConfig:
     """Timesteps at the start during which only the critic learns (the actor is frozen)."""
     bc_weight: float = 0.0
     """λ of the imitation term kept in the actor's loss (:class:`~agents.pretrain.AnchoredOptimizer`)."""
+    body: str = "human"
+    """With ``modes``: :data:`BODIES`; ``human`` trains on every scene of ``env_ids``."""
+    env_ids: list[str] = field(default_factory=list)
+    """The scenes of a ``human`` body run, one per env copy in turn ([] = every registered)."""
+    person: dict[str, float] = field(default_factory=dict)
+    """The body's person parameters by name (:class:`agents.person.PersonParams`)."""
+    cost: dict[str, float] = field(default_factory=dict)
+    """Human cost weights given (:class:`agents.human_cost.HumanCost`; the rest default)."""
+    reach: float = REACH
+    """m per unit command of the body (:data:`agents.body.REACH`)."""
+
+    @property
+    def human(self) -> bool:
+        """Whether this run trains a policy in a human body on the human cost."""
+        return bool(self.modes) and self.body == "human"
+
+    def human_cost(self) -> HumanCost:
+        """The cost weights of a ``human`` run: the defaults for its person, ``cost`` replacing."""
+        return HumanCost.defaults(body_params(**self.person), **self.cost)
 
     def __post_init__(self) -> None:
+        if self.body not in BODIES:
+            raise ValueError(f"unknown body {self.body!r}; valid: {', '.join(BODIES)}")
+        if self.human:
+            self._check_human()
         if self.algo not in ALGOS:
             raise ValueError(f"unknown algo {self.algo!r}; valid: {ALGOS}")
         if self.assistance not in ASSISTANCE_MODES:
@@ -139,6 +175,28 @@ class TrainConfig:
             self.net_arch = list(DEFAULT_NET[self.algo])
         self.hparams = {**DEFAULT_HPARAMS[self.algo], **self.hparams}
 
+    def _check_human(self) -> None:
+        """The human body's settings: scenes registered, person and cost valid, one copy per scene."""
+        if not self.env_ids:
+            self.env_ids = registered_scenes()
+        known = registered_scenes()
+        bad = [e for e in self.env_ids if e not in known]
+        if bad:
+            raise ValueError(f"unknown scenes {bad}; valid env ids: {', '.join(known)}")
+        self.human_cost()  # validates the person and the weights
+        if self.n_envs < len(self.env_ids):
+            raise ValueError(
+                f"n_envs={self.n_envs} < {len(self.env_ids)} scenes: every scene needs an env "
+                "copy (--n-envs at least the number of --env-ids)"
+            )
+        if self.pretrain_episodes:
+            raise ValueError(
+                "--pretrain-episodes imitates a force teacher: it needs --body limits (the human "
+                "body learns from its own cost)"
+            )
+        if self.vec_env == "native":
+            raise ValueError("--vec-env native needs --body limits (use subproc or dummy)")
+
     def limits(self) -> Limits | None:
         """The person's limits of a ``--modes`` run, or None for a legacy one-mode run."""
         if not self.modes:
@@ -166,6 +224,13 @@ class TrainConfig:
             if self.modes
             else ["--assistance", self.assistance]
         )  # fmt: skip
+        if self.modes:
+            mode_args += ["--body", self.body]
+        if self.human:
+            mode_args += ["--env-ids", ",".join(self.env_ids), "--reach", f"{self.reach:g}"]
+            mode_args += [f"--{k.replace('_', '-')}={v!r}" for k, v in sorted(self.cost.items())]
+            for key, value in sorted(self.person.items()):
+                mode_args += ["--person", f"{key}={value!r}"]
         args = [
             "pvf", "train", "--algo", self.algo, *mode_args,
             "--timesteps", str(self.timesteps), "--seed", str(self.seed), "--out", self.out,
@@ -240,3 +305,28 @@ def physics_kwargs(config: TrainConfig) -> dict[str, Any]:
     }
 
 
+
+
+def body_meta(config: TrainConfig) -> dict[str, Any]:
+    """The ``model.json`` ``body`` record of a ``human`` run: the person, the reach, the cost,
+    the scenes trained on (env ids and scene files) and the training env's ``max_force``."""
+    from dataclasses import asdict
+
+    from agents.body import scene_file
+
+    files, max_forces = [], []
+    for env_id in config.env_ids:
+        env = gym.make(env_id, **physics_kwargs(config))
+        files.append(scene_file(env.unwrapped.scene))
+        max_forces.append(float(env.unwrapped.max_force))
+        env.close()
+    if len(set(max_forces)) != 1:
+        raise ValueError(f"the scenes {config.env_ids} differ in max_force: {max_forces}")
+    return {
+        "person": asdict(body_params(**config.person)),
+        "reach": float(config.reach),
+        "cost": asdict(config.human_cost()),
+        "env_ids": list(config.env_ids),
+        "scenes": files,
+        "max_force": max_forces[0],
+    }

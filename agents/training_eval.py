@@ -15,8 +15,14 @@ import gymnasium as gym
 import numpy as np
 
 import pvf_gym
-from agents.trained import TrainedOperator, limited, write_json_atomic
-from agents.training_config import EVAL_SEED_BASE, TrainConfig, limits_meta, physics_kwargs
+from agents.trained import TrainedOperator, embodied, limited, write_json_atomic
+from agents.training_config import (
+    EVAL_SEED_BASE,
+    TrainConfig,
+    body_meta,
+    limits_meta,
+    physics_kwargs,
+)
 from pvf_gym.benchmark import run_episode
 from pvf_gym.benchmark.operator import bind_operator
 
@@ -30,25 +36,35 @@ def read_curve(out: Path) -> list[dict[str, Any]] | None:
     return json.loads(path.read_text()) if path.is_file() else None
 
 
+def scenes_of(config: TrainConfig) -> list[str]:
+    """The env ids a run is evaluated on: its training scenes (``Cupboard-v0`` if legacy)."""
+    return list(config.env_ids) if config.human else [pvf_gym.ENV_ID]
+
+
 def curve_point(operator: Any, config: TrainConfig, episodes: int) -> dict[str, float]:
-    """Success rate per mode over ``episodes`` seeded episodes per task (curve seeds).
+    """Success rate per mode over ``episodes`` seeded episodes per task and scene (curve seeds).
 
     Seeds EVAL_SEED_BASE // 2 + i: fixed across the curve's points, distinct from the
-    training and final-evaluation seeds.
+    training and final-evaluation seeds. Pooled over the run's scenes; each scene's own
+    rate under ``"<mode>@<env id>"``.
     """
     physics = physics_kwargs(config)
     point: dict[str, float] = {}
-    for mode in config.modes:
-        env = gym.make(pvf_gym.ENV_ID, assistance=mode, **physics)
-        bind_operator(operator, env)
-        wins = [
-            run_episode(env, operator, seed=EVAL_SEED_BASE // 2 + i, task=task).success
-            for task in env.unwrapped.tasks
-            for i in range(episodes)
-        ]
-        env.close()
-        point[mode] = float(np.mean(wins))
-    return point
+    pooled: dict[str, list[bool]] = {mode: [] for mode in config.modes}
+    for env_id in scenes_of(config):
+        for mode in config.modes:
+            env = gym.make(env_id, assistance=mode, **physics)
+            bind_operator(operator, env)
+            wins = [
+                run_episode(env, operator, seed=EVAL_SEED_BASE // 2 + i, task=task).success
+                for task in env.unwrapped.tasks
+                for i in range(episodes)
+            ]
+            env.close()
+            pooled[mode] += wins
+            if config.human:
+                point[f"{mode}@{env_id}"] = float(np.mean(wins))
+    return {**{mode: float(np.mean(w)) for mode, w in pooled.items()}, **point}
 
 
 class ModeCurve:
@@ -59,8 +75,9 @@ class ModeCurve:
         """The callback; appends to ``out/eval/modes.json`` and logs ``eval_<mode>/success``."""
         from stable_baselines3.common.callbacks import BaseCallback
 
-        record = limits_meta(config)
+        record = body_meta(config) if config.human else limits_meta(config)
         assert record is not None
+        wrap = embodied if config.human else limited
         path = out / CURVE_FILE
         path.parent.mkdir(parents=True, exist_ok=True)
         curve: list[dict[str, Any]] = read_curve(out) or []
@@ -74,7 +91,7 @@ class ModeCurve:
                 if hasattr(env, "obs_rms"):
                     mean, var = env.obs_rms.mean.copy(), env.obs_rms.var.copy()
                 policy = TrainedOperator(self.model, out.name, None, mean, var)
-                point = curve_point(limited(policy, record), config, config.curve_episodes)
+                point = curve_point(wrap(policy, record), config, config.curve_episodes)
                 for mode, rate in point.items():
                     self.logger.record(f"eval_{mode}/success_rate", rate)
                 curve.append({"timesteps": int(self.num_timesteps), "success": point})
@@ -95,15 +112,21 @@ def evaluate(operator: Any, config: TrainConfig) -> dict[str, Any]:
     physics = physics_kwargs(config)
     seeds = [EVAL_SEED_BASE + i for i in range(config.final_eval_episodes)]
     results: dict[str, Any] = {"seeds": seeds, "deterministic": True}
-    for mode in config.final_eval_modes:
-        env = gym.make(pvf_gym.ENV_ID, assistance=mode, **physics)
-        bind_operator(operator, env)
-        results[mode] = {}
-        for task in env.unwrapped.tasks:
-            logs = [run_episode(env, operator, seed=s, task=task) for s in seeds]
-            results[mode][task] = summarize(logs)
-        env.close()
-    return results
+    scenes: dict[str, Any] = {}
+    for env_id in scenes_of(config):
+        scene: dict[str, Any] = {}
+        for mode in config.final_eval_modes:
+            env = gym.make(env_id, assistance=mode, **physics)
+            bind_operator(operator, env)
+            scene[mode] = {}
+            for task in env.unwrapped.tasks:
+                logs = [run_episode(env, operator, seed=s, task=task) for s in seeds]
+                scene[mode][task] = summarize(logs)
+            env.close()
+        scenes[env_id] = scene
+    if not config.human:
+        return {**results, **scenes[pvf_gym.ENV_ID]}
+    return {**results, "scenes": scenes}
 
 
 def summarize(logs: list[Any]) -> dict[str, float | int | None]:

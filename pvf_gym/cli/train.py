@@ -2,10 +2,13 @@
 
     pvf train --algo ppo --assistance multi --timesteps 600000 --seed 0 --out runs/ppo_multi
     pvf train --resume runs/ppo_multi            # continue from the latest checkpoint
-    pvf train --algo ppo --modes none,single,multi --force-limit 30 --delay 0.15 \
-        --force-rate 200 --out runs/ppo           # one operator for every mode, a person's limits
-    pvf train --algo ppo --modes none,single,multi --pretrain-episodes 60 \
-        --critic-warmup-steps 20000 --out runs/ppo  # first imitate the route teacher
+    pvf train --algo ppo --modes none,single,multi --out runs/ppo
+        # a practised user: a person's body (agents.body) on every registered scene, the
+        # human cost (agents.human_cost) as its reward; never shown the guides
+    pvf train --algo ppo --modes none --out runs/ppo_naive   # a naive user: "none" only
+    pvf train --algo ppo --modes none,single,multi --body limits --pretrain-episodes 60 \
+        --critic-warmup-steps 20000 --out runs/ppo_limits  # the older force command under
+        # a person's limits, on the env's reward, first imitating the route teacher
 
 The options beyond --algo, --assistance, --timesteps, --seed and --out (envs, normalisation,
 episode length, network, hyperparameters, env reward kwargs) have defaults, shown by
@@ -20,12 +23,14 @@ import ast
 from pathlib import Path
 from typing import Any, NoReturn
 
+from agents.body import REACH
 from agents.limits import (
     DEFAULT_ARM_DAMPING_NS_PER_M,
     DEFAULT_DELAY_S,
     DEFAULT_FORCE_LIMIT_N,
     DEFAULT_FORCE_RATE_N_PER_S,
 )
+from agents.training_config import BODIES
 from pvf_gym.cli.errors import usage_error
 from pvf_gym.control import ASSISTANCE_MODES
 
@@ -76,7 +81,8 @@ def add_parser(sub: Any) -> None:
         help="continue the run in DIR from its latest checkpoint (its recorded settings; "
         "--timesteps may raise the total)",
     )
-    p.add_argument("--n-envs", type=int, default=2)
+    p.add_argument("--n-envs", type=int, default=None,
+                   help="env copies (default 2; with --body human the number of --env-ids)")  # fmt: skip
     p.add_argument(
         "--vec-env", choices=("subproc", "dummy", "native"), default="subproc",
         help="subproc (default), dummy, or native: the batched compiled vector env "
@@ -108,6 +114,33 @@ def add_parser(sub: Any) -> None:
         help="train one operator across these modes (drawn per episode, with the task) "
         "under a person's limits, e.g. none,single,multi; replaces --assistance",
     )  # fmt: skip
+    p.add_argument(
+        "--body", choices=BODIES, default="human",
+        help="with --modes: 'human' (default): the policy commands a planned hand point and "
+        "the arm of agents.person pushes (agents.body.HumanBody), trained on the human cost "
+        "on every --env-ids scene; 'limits': a force command under a person's limits "
+        "(--force-limit, --delay, --force-rate, --arm-damping) on the env's reward",
+    )  # fmt: skip
+    p.add_argument(
+        "--env-ids", type=_env_list, default=[], metavar="ID[,ID...]",
+        help="with --body human: the scenes trained on, one env copy each in turn (default: "
+        "every registered scene); --n-envs defaults to their number",
+    )  # fmt: skip
+    p.add_argument(
+        "--person", type=_key_value, action="append", default=[], metavar="KEY=VALUE",
+        help="with --body human: a parameter of the body's person (agents.person.PersonParams, "
+        "e.g. arm_stiffness=600; repeatable; the rest default)",
+    )  # fmt: skip
+    p.add_argument(
+        "--reach", type=float, default=REACH, metavar="M",
+        help=f"with --body human: metres of the planned point's offset per unit command "
+        f"(default {REACH:g})",
+    )  # fmt: skip
+    for name, what in COST_OPTIONS.items():
+        p.add_argument(
+            f"--{name.replace('_', '-')}", type=float, default=None, metavar="W",
+            help=f"with --body human: {what} (default: agents.human_cost.HumanCost.defaults)",
+        )
     p.add_argument(
         "--force-limit", type=float, default=DEFAULT_FORCE_LIMIT_N, metavar="N",
         help=f"with --modes: largest force norm, N (default {DEFAULT_FORCE_LIMIT_N:g})",
@@ -169,6 +202,28 @@ def add_parser(sub: Any) -> None:
     p.set_defaults(func=run)
 
 
+COST_OPTIONS = {
+    "progress_weight": "human cost per metre of geodesic progress to the goal",
+    "time_weight": "human cost per second",
+    "effort_weight": "human cost per N^2 s of the arm's force",
+    "jerk_weight": "human cost per m^2/s^5 s of the wrist's jerk",
+    "collision_penalty": "human cost per collision event",
+    "success_bonus": "human reward for placing the object",
+}
+"""The human cost's weights as ``pvf train`` options (:class:`agents.human_cost.HumanCost`)."""
+
+
+def _env_list(text: str) -> list[str]:
+    import pvf_gym
+
+    known = [pvf_gym.ENV_ID, *pvf_gym.SCENE_ENVS]
+    ids = [v for v in text.split(",") if v]
+    bad = [e for e in ids if e not in known]
+    if bad or not ids:
+        raise argparse.ArgumentTypeError(f"unknown env ids {bad or text!r}; valid: {', '.join(known)}")
+    return ids
+
+
 def _algo_list(text: str) -> list[str]:
     algos = [v for v in text.split(",") if v]
     bad = [a for a in algos if a not in ("ppo", "sac")]
@@ -203,12 +258,17 @@ def run(args: argparse.Namespace) -> int:
     meta = json.loads((out / "model.json").read_text())
     print(f"model: {out / 'model.zip'}  record: {out / 'model.json'}")
     print(f"timesteps {meta['timesteps']}, train wall time {meta['train_wall_time_s']:.0f} s")
-    for mode in meta["config"]["final_eval_modes"]:
-        for task, r in meta["evaluation"][mode].items():
-            print(
-                f"  {mode:<6} {task:<5} success {100 * r['success_rate']:5.1f}%  "
-                f"time {r['mean_time_s']:5.2f} s  collisions {r['mean_collisions']:.2f} / trial"
-            )
+    evaluation = meta["evaluation"]
+    scenes = evaluation.get("scenes", {meta["env_id"]: evaluation})
+    for env_id, scene in scenes.items():
+        if len(scenes) > 1:
+            print(f"  {env_id}")
+        for mode in meta["config"]["final_eval_modes"]:
+            for task, r in scene[mode].items():
+                print(
+                    f"  {mode:<6} {task:<6} success {100 * r['success_rate']:5.1f}%  "
+                    f"time {r['mean_time_s']:5.2f} s  collisions {r['mean_collisions']:.2f} / trial"
+                )
     return 0
 
 
@@ -219,13 +279,17 @@ def _config(args: argparse.Namespace) -> Any:
 
     normalize = args.algo == "ppo" if args.normalize is None else args.normalize
     name = "modes" if args.modes else args.assistance
+    human = bool(args.modes) and args.body == "human"
+    scenes = args.env_ids or [pvf_gym.ENV_ID, *pvf_gym.SCENE_ENVS]
+    n_envs = args.n_envs if args.n_envs is not None else (len(scenes) if human else 2)
+    cost = {k: getattr(args, k) for k in COST_OPTIONS if getattr(args, k) is not None}
     return TrainConfig(
         algo=args.algo,
         assistance=args.assistance,
         timesteps=args.timesteps or 500_000,
         seed=args.seed,
         out=str(args.out or Path("runs") / f"{args.algo}_{name}"),
-        n_envs=args.n_envs,
+        n_envs=n_envs,
         vec_env=args.vec_env,
         normalize=normalize,
         env_kwargs=dict(args.env_kwarg),
@@ -251,6 +315,11 @@ def _config(args: argparse.Namespace) -> Any:
         explore_std=args.explore_std,
         critic_warmup_steps=args.critic_warmup_steps,
         bc_weight=args.bc_weight,
+        body=args.body,
+        env_ids=list(args.env_ids) if human else [],
+        person=dict(args.person),
+        cost=cost,
+        reach=args.reach,
     )
 
 
