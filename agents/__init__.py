@@ -12,12 +12,19 @@ An operator has ``reset(seed=None)`` and ``__call__(obs, info) -> action``, wher
   :func:`scripted_member` names one of them (``pvf benchmark --operators scripted``);
 * :func:`make_naive`, :func:`make_mind_changer`: the two special users;
 * :class:`StraightPushOperator`: the simplest push, used by ``pvf demo``;
-* :class:`RouteTeacher`: pure pursuit along a task's guide path, the teacher the trained
-  operators first imitate (:mod:`agents.pretrain`);
-* :func:`load`, :func:`available`: trained policies; ``load("ppo")``/``load("sac")`` act
-  across modes under a person's limits (:class:`Limits`, trained in :class:`HumanLimits`).
+* :class:`HumanBody`: a Gymnasium wrapper in which a policy commands a planned hand point
+  and the arm of :mod:`agents.person` pushes the wrist, one reaction delay late, rewarded
+  by the human cost of :mod:`agents.human_cost` (:class:`HumanCost`), which never reads the
+  guides; ``pvf train --modes`` trains in it;
+* :class:`RouteTeacher`: pure pursuit along a route planned from the scene, the teacher a
+  ``--body limits`` run may first imitate (:mod:`agents.pretrain`);
+* :func:`load`, :func:`available`: trained policies; ``load("ppo")``/``load("sac")`` (practised
+  in every mode) and ``load("ppo_naive")``/``load("sac_naive")`` (trained in "none" only)
+  act through the body they were trained in (:class:`BodyOperator`), on the scenes they
+  were trained on.
 """
 
+from agents.body import BodyOperator, HumanBody
 from agents.human import (
     PARAM_RANGES,
     STYLES,
@@ -32,6 +39,7 @@ from agents.human import (
     make_population,
 )
 from agents.human import population_member as scripted_member
+from agents.human_cost import HumanCost
 from agents.limits import HumanLimits, Limits
 from agents.person import (
     RANGES,
@@ -48,6 +56,9 @@ from agents.trained import available, load
 __all__ = [
     "available",
     "load",
+    "BodyOperator",
+    "HumanBody",
+    "HumanCost",
     "HumanLimits",
     "Limits",
     "RouteTeacher",

@@ -67,8 +67,12 @@ PEOPLE_DURATION = 2.538
 """Mean duration of the people's successful unassisted reaches, s (``scripts/fit_human_cost.py``)."""
 PEOPLE_JERK = 1061.5
 """Their mean ∫‖x⃛‖² dt, m²/s⁵ (``scripts/fit_human_cost.py``)."""
-JERK_SHARE = 0.1
-"""The share of the people's unassisted time their jerk costs (the jerk weight's fit)."""
+JERK_SHARE = 0.01
+"""The share of the people's unassisted time their jerk costs (the jerk weight's fit).
+
+A tenth was tried first: an exploring policy's jerk then cost about 40 s per episode
+(against 10 s of time), and learning only made it still; at a hundredth the people's
+reach pays 0.025 s for its jerk and an exploring policy about 4 s."""
 GRID_SPACING = 0.03
 """The geodesic grid's spacing, m."""
 GRID_PAD = 0.3

@@ -179,6 +179,26 @@ def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
     return VecMonitor(venv, info_keywords=("is_success",))
 
 
+class WallLimit:
+    """Stop learning once the run's wall time reaches ``seconds`` (``--wall-limit``).
+
+    A budget in wall time on a shared machine, where steps per second vary with the other
+    load: the run keeps whole rollouts, records the timesteps it reached, and ``--timesteps``
+    of that number reproduces it.
+    """
+
+    @staticmethod
+    def make(seconds: float, start: float) -> Any:
+        """The callback; checks the time after every vector step."""
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Limit(BaseCallback):
+            def _on_step(self) -> bool:
+                return time.time() - start < seconds
+
+        return _Limit()
+
+
 class TqdmProgress:
     """A plain-tqdm progress bar callback (SB3's own needs ``rich``, not a dependency here)."""
 
@@ -361,6 +381,8 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
                 verbose=0,
             )
         )
+    if config.wall_limit_s:
+        callbacks.append(WallLimit.make(config.wall_limit_s, start))
     if config.progress_bar:
         callbacks.append(TqdmProgress.make(config.timesteps, int(model.num_timesteps)))
     remaining = max(config.timesteps - int(model.num_timesteps), 0)
@@ -389,6 +411,8 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
         operator = embodied(operator, body_record)
     evaluation = evaluate(operator, config)
     segment.update(to_timesteps=int(model.num_timesteps), wall_time_s=round(train_wall, 1))
+    if int(model.num_timesteps) < config.timesteps:
+        segment["stopped_by_wall_limit_s"] = config.wall_limit_s
     all_segments = segments + [segment]
     meta = {
         **run_record,

@@ -125,6 +125,8 @@ class TrainConfig:
     """Human cost weights given (:class:`agents.human_cost.HumanCost`; the rest default)."""
     reach: float = REACH
     """m per unit command of the body (:data:`agents.body.REACH`)."""
+    wall_limit_s: float = 0.0
+    """Stop learning after this many seconds of wall time (0 = no limit)."""
 
     @property
     def human(self) -> bool:
@@ -164,6 +166,8 @@ class TrainConfig:
             raise ValueError("--bc-weight needs --pretrain-episodes (the data it imitates)")
         if not self.bc_weight >= 0:
             raise ValueError(f"bc_weight={self.bc_weight!r} must be >= 0")
+        if not (self.wall_limit_s >= 0 and np.isfinite(self.wall_limit_s)):
+            raise ValueError(f"wall_limit_s={self.wall_limit_s!r} must be >= 0 seconds")
         if self.critic_warmup_steps < 0:
             raise ValueError(f"critic_warmup_steps={self.critic_warmup_steps} must be >= 0")
         if self.mode_weights and len(self.mode_weights) != len(self.modes):
@@ -252,6 +256,8 @@ class TrainConfig:
             ]  # fmt: skip
         if self.critic_warmup_steps:
             args += ["--critic-warmup-steps", str(self.critic_warmup_steps)]
+        if self.wall_limit_s:
+            args += ["--wall-limit", f"{self.wall_limit_s:g}"]
         if self.bc_weight:
             args += ["--bc-weight", f"{self.bc_weight:g}"]
         for key, value in sorted(self.env_kwargs.items()):

@@ -71,7 +71,7 @@ def test_a_modes_run_steps_as_dummy_vec_env_of_human_limits_envs() -> None:
 def test_pvf_train_native_with_modes(tmp_path: Path) -> None:
     out = tmp_path / "run"
     argv = ["train", "--algo", "ppo", "--timesteps", "128", "--n-envs", "2", "--vec-env",
-            "native", "--modes", "none,single,multi", "--hparam", "n_steps=64",
+            "native", "--modes", "none,single,multi", "--body", "limits", "--hparam", "n_steps=64",
             "--hparam", "batch_size=64", "--hparam", "n_epochs=1", "--max-episode-steps",
             "30", "--eval-freq", "100000", "--final-eval-episodes", "1", "--final-eval-modes",
             "multi", "--no-progress", "--out", str(out)]  # fmt: skip

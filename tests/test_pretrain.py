@@ -145,7 +145,8 @@ def test_pretrained_run_imitates_the_teacher(tmp_path: Path, algo: str) -> None:
         n_envs=1, vec_env="dummy", hparams=hparams, normalize=algo == "ppo",
         net_arch=[64, 64], checkpoint_freq=256, eval_freq=256, curve_episodes=1,
         final_eval_episodes=1, final_eval_modes=["none"], progress_bar=False,
-        pretrain_episodes=6, dagger_rounds=1, **({"critic_warmup_steps": 256} | anchor),
+        pretrain_episodes=6, dagger_rounds=1, body="limits",
+        **({"critic_warmup_steps": 256} | anchor),
     )  # fmt: skip
     out = train(config)
     meta = json.loads((out / "model.json").read_text())

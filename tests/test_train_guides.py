@@ -58,7 +58,9 @@ def without_tracking(evaluation: dict[str, Any]) -> dict[str, Any]:
 
 
 @pytest.mark.parametrize("algo", ["ppo", "sac"])
-def test_runs_with_bent_guides_give_identical_policies(tmp_path: Path, algo: str) -> None:
+def test_runs_with_bent_guides_give_identical_policies(
+    tmp_path: Path, algo: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     bent = bent_library_file(tmp_path / "bent.json")
     shipped = gym.make(pvf_gym.ENV_ID, assistance="none")
     other = gym.make(pvf_gym.ENV_ID, assistance="none", guides=str(bent))
@@ -85,3 +87,28 @@ def test_runs_with_bent_guides_give_identical_policies(tmp_path: Path, algo: str
     assert a["learning_curve"] == b["learning_curve"] and a["learning_curve"]
     assert without_tracking(a["evaluation"]) == without_tracking(b["evaluation"])
     assert a["body"] == b["body"] and a["scenes"] == [pvf_gym.ENV_ID]
+
+    # Trained on Cupboard-v0 only: the benchmark refuses it on another scene in one line.
+    capsys.readouterr()
+    with pytest.raises(SystemExit) as stop:
+        main(["benchmark", "--operators", f"mine=agents:load?name={tmp_path / 'a'}", "--env-id",
+              "pvf_gym/Fork-v0", "--episodes", "1", "--out", str(tmp_path / "bench"),
+              "--no-progress"])  # fmt: skip
+    err = capsys.readouterr().err.strip()
+    assert stop.value.code == 2 and len(err.splitlines()) == 1
+    assert "trained on the scenes ['cupboard.xml'], not on 'fork_cupboard.xml'" in err
+
+
+def test_bad_body_flags_are_one_line_with_status_2(capsys: pytest.CaptureFixture[str]) -> None:
+    for argv, message in (
+        (["--modes", "none", "--pretrain-episodes", "5"], "needs --body limits"),
+        (["--modes", "none", "--person", "stiffness=3"], "unknown person parameter 'stiffness'"),
+        (["--modes", "none", "--effort-weight", "-1"], "effort_weight=-1.0 must be"),
+        (["--modes", "none", "--n-envs", "2"], "n_envs=2 < 4 scenes"),
+        (["--modes", "none", "--env-ids", "pvf_gym/Nope-v0"], "unknown env ids"),
+    ):
+        with pytest.raises(SystemExit) as stop:
+            main(["train", "--algo", "ppo", *argv, "--out", "/nonexistent/never"])
+        err = capsys.readouterr().err.strip()
+        assert stop.value.code == 2 and message in err, (argv, err)
+        assert len(err.splitlines()) == 1 or "usage:" in err

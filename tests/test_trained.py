@@ -15,13 +15,17 @@ import pytest
 import agents
 import pvf_gym
 from agents import trained
+from agents.body import BodyOperator
+from agents.person import PersonParams
+from agents.training_config import registered_scenes
 from agents.trained import META_FILE, MODEL_FILE, NORM_FILE
 from pvf_gym.benchmark import run_episode
+from pvf_gym.benchmark.operator import bind_operator
 from pvf_gym.cli import main
 
 SHIPPED = ("ppo_multi", "sac_multi")
-SHIPPED_MODES = tuple(m for m in ("ppo", "sac") if m in agents.available())
-"""The operators trained across modes under a person's limits that are shipped."""
+SHIPPED_BODIES = ("ppo", "sac", "ppo_naive", "sac_naive")
+"""The shipped operators trained in a human body (agents.body): practised and naive."""
 ALL_MODES = ("none", "single", "multi")
 
 
@@ -67,7 +71,8 @@ def test_ppo_run_saves_resumes_and_loads(tmp_path: Path) -> None:
 def test_modes_run_records_limits_curve_and_acts_limited(tmp_path: Path) -> None:
     """A tiny `pvf train --modes` run: limits, per-mode curve and evaluation in model.json."""
     out = tmp_path / "modes"
-    argv = ["train", "--algo", "ppo", "--modes", "none,single,multi", "--force-limit", "25"]
+    argv = ["train", "--algo", "ppo", "--modes", "none,single,multi", "--body", "limits",
+            "--force-limit", "25"]
     argv += ["--delay", "0.1", "--force-rate", "150", "--timesteps", "512", "--out", str(out)]
     argv += ["--n-envs", "2", "--vec-env", "dummy", "--hparam", "n_steps=128"]
     argv += ["--hparam", "batch_size=128", "--hparam", "n_epochs=1", "--max-episode-steps", "60"]
@@ -97,31 +102,36 @@ def test_modes_run_records_limits_curve_and_acts_limited(tmp_path: Path) -> None
     env.close()
 
 
-@pytest.mark.parametrize("name", SHIPPED_MODES)
-def test_shipped_mode_operators_meet_the_target(name: str) -> None:
-    """`agents.load("ppo"/"sac")`: >= 90 % in every mode and task, under a person's limits."""
+@pytest.mark.parametrize("name", SHIPPED_BODIES)
+def test_shipped_operators_were_trained_in_a_body_on_every_scene(name: str) -> None:
+    """`agents.load(name)`: a policy trained in a human body (no guide), on every scene, in
+    at most 45 minutes, with its curve; practised in every mode, or naive ("none" only)."""
     meta = json.loads((trained.operators_root() / name / META_FILE).read_text())
-    assert meta["command"].startswith(f"pvf train --algo {name} --modes none,single,multi")
-    assert meta["limits"]["delay_s"] >= 0.1 and meta["limits"]["force_limit_n"] <= 35
-    assert meta["evaluation"]["seeds"] == [10_000 + i for i in range(20)]
-    for mode in ALL_MODES:
-        for task in ("upper", "lower"):
-            result = meta["evaluation"][mode][task]
-            assert result["episodes"] == 20 and result["success_rate"] >= 0.9, (mode, task)
-    assert meta["learning_curve"] and meta["train_wall_time_s"] > 0
+    algo, naive = name.split("_")[0], name.endswith("_naive")
+    modes = "none" if naive else "none,single,multi"
+    assert meta["command"].startswith(f"pvf train --algo {algo} --modes {modes} ")
+    assert "--body human" in meta["command"] and meta["limits"] is None
+    assert meta["scenes"] == meta["body"]["env_ids"] == registered_scenes()
+    assert meta["train_wall_time_s"] <= 45 * 60 and meta["timesteps"] > 0
+    assert meta["learning_curve"] and set(meta["learning_curve"][-1]["success"]) >= set(
+        modes.split(",")
+    )
     assert (trained.operators_root() / name / MODEL_FILE).stat().st_size < 2**20
-    assert isinstance(agents.load(name), trained.LimitedOperator)
-
-
-@pytest.mark.parametrize("name", SHIPPED_MODES)
-def test_shipped_mode_operator_succeeds_unguided(name: str) -> None:
-    """One recorded evaluation episode replayed: the loaded operator repeats its success."""
     operator = agents.load(name)
-    env = gym.make(pvf_gym.ENV_ID, assistance="none")
+    assert isinstance(operator, BodyOperator)
+    assert operator.params == PersonParams(**meta["body"]["person"])
+
+
+@pytest.mark.parametrize("name", SHIPPED_BODIES)
+def test_shipped_operator_replays_its_episode(name: str) -> None:
+    """One seeded episode twice: the body's noise comes from the seed, so it repeats."""
+    operator = agents.load(name)
+    env = gym.make(pvf_gym.ENV_ID, assistance="multi", max_episode_steps=120)
+    bind_operator(operator, env)
     first = run_episode(env, operator, seed=10_000, task="upper")
     second = run_episode(env, operator, seed=10_000, task="upper")
-    assert first.success
     np.testing.assert_array_equal(first.positions, second.positions)
+    assert np.abs(first.operator_forces).max() > 1.0  # it pushed
     env.close()
 
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from pathlib import Path
 from typing import Any
 
 import gymnasium as gym
@@ -14,10 +15,31 @@ from agents import trained
 from agents.limits import Limits
 from agents.trained import INFERENCE_ROWS, LimitedOperator
 from pvf_gym.benchmark.operator import check_operator, has_batch, reset_rows, stack_infos
+from pvf_gym.cli import main
 
-SHIPPED_MODES = tuple(m for m in ("ppo", "sac") if m in agents.available())
+SHIPPED_MODES = ("ppo", "sac")
+"""The algorithms of the limited models trained here (no shipped operator is a limited one:
+they act through a human body, agents.body)."""
 STEPS, RESTART = 24, 12
 """Steps per row, and the step at which the even rows start a second episode."""
+
+
+@pytest.fixture(scope="module")
+def limited(tmp_path_factory: pytest.TempPathFactory) -> dict[str, Path]:
+    """A tiny `pvf train --modes ... --body limits` model of each algorithm, by name."""
+    folders = {}
+    for algo in SHIPPED_MODES:
+        out = tmp_path_factory.mktemp(f"limited_{algo}")
+        budget = (["--hparam", "n_steps=64", "--hparam", "batch_size=64", "--hparam", "n_epochs=1"]
+                  if algo == "ppo" else ["--hparam", "learning_starts=32", "--hparam",
+                                         "batch_size=32"])  # fmt: skip
+        argv = ["train", "--algo", algo, "--modes", "none,single,multi", "--body", "limits",
+                "--timesteps", "128", "--n-envs", "2", "--vec-env", "dummy", *budget,
+                "--max-episode-steps", "30", "--eval-freq", "100000", "--final-eval-episodes",
+                "1", "--final-eval-modes", "none", "--no-progress", "--out", str(out)]  # fmt: skip
+        assert main(argv) == 0
+        folders[algo] = out
+    return folders
 
 
 def _seeds(n: int) -> list[int]:
@@ -70,13 +92,15 @@ def _drive_alone(operator: Any, env: gym.Env[Any, Any], k: int) -> np.ndarray:
 
 @pytest.mark.parametrize("n", [1, 3, 40])
 @pytest.mark.parametrize("name", SHIPPED_MODES)
-def test_batch_rows_equal_single_calls_bit_for_bit(name: str, n: int) -> None:
+def test_batch_rows_equal_single_calls_bit_for_bit(
+    name: str, n: int, limited: dict[str, Path]
+) -> None:
     """Real env copies, one per row: act_batch row k is what a lone operator does for copy k.
 
     40 rows cross an inference block (32), and the even rows restart mid-run, so the
     per-row delay FIFO and force of the limits are exercised through a partial reset.
     """
-    batched, alone = agents.load(name), agents.load(name)
+    batched, alone = agents.load(limited[name]), agents.load(limited[name])
     assert isinstance(batched, LimitedOperator) and has_batch(batched)
     assert batched.limits.delay_steps(0.02) < RESTART  # the delay FIFO fills before the restart
     envs = [gym.make(pvf_gym.ENV_ID) for _ in range(n)]
@@ -91,9 +115,9 @@ def test_batch_rows_equal_single_calls_bit_for_bit(name: str, n: int) -> None:
 
 
 @pytest.mark.parametrize("name", SHIPPED_MODES)
-def test_block_path_is_sb3s_policy_and_position_free(name: str) -> None:
+def test_block_path_is_sb3s_policy_and_position_free(name: str, limited: dict[str, Path]) -> None:
     """The blocked inference computes SB3's policy (1e-5) and a row's bits ignore the others."""
-    policy = agents.load(name).policy
+    policy = agents.load(limited[name]).policy
     assert isinstance(policy, trained.TrainedOperator)
     rng = np.random.default_rng(3)
     obs = rng.normal(0.0, 0.3, size=(INFERENCE_ROWS + 9, 15)).astype(np.float32)
@@ -141,8 +165,8 @@ def test_policy_without_predict_batch_and_fixed_row_count() -> None:
 
 
 @pytest.mark.parametrize("name", SHIPPED_MODES)
-def test_check_operator_drives_the_batch(name: str) -> None:
+def test_check_operator_drives_the_batch(name: str, limited: dict[str, Path]) -> None:
     env = gym.make(pvf_gym.ENV_ID)
-    operator = check_operator(name, lambda: agents.load(name), env)
+    operator = check_operator(name, lambda: agents.load(limited[name]), env)
     assert has_batch(operator) and has_batch(operator.policy)
     env.close()

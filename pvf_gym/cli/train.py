@@ -189,6 +189,11 @@ def add_parser(sub: Any) -> None:
         "--curve-episodes", type=int, default=4,
         help="with --modes: episodes per task and mode at each learning-curve point",
     )  # fmt: skip
+    p.add_argument(
+        "--wall-limit", type=float, default=0.0, metavar="S",
+        help="stop learning after S seconds of wall time, whatever --timesteps says (the "
+        "timesteps reached are recorded; default 0: no limit)",
+    )  # fmt: skip
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
     p.add_argument(
         "--backend", choices=("local", "ray"), default="local",
@@ -320,6 +325,7 @@ def _config(args: argparse.Namespace) -> Any:
         person=dict(args.person),
         cost=cost,
         reach=args.reach,
+        wall_limit_s=args.wall_limit,
     )
 
 
