@@ -239,6 +239,26 @@ class GeodesicField:
         return best if math.isfinite(best) else float(np.linalg.norm(p - self.goal))
 
 
+_FIELDS: dict[tuple[bytes, bytes], GeodesicField] = {}
+"""Geodesic fields by (scene map, goal): the same scene's fields are built once per process."""
+
+
+def shared_field(scene_map: SceneMap, goal: FloatArray, start: FloatArray) -> GeodesicField:
+    """The :class:`GeodesicField` of ``goal`` in ``scene_map``, built once per process.
+
+    The key is the map's boxes and held-object offset, the goal and ``start`` (the point
+    the grid must also span), exactly.
+    """
+    m = scene_map
+    scene = b"".join(np.ascontiguousarray(a).tobytes()
+                     for a in (m.centers, m.rotations, m.halves, m.offset))  # fmt: skip
+    where = np.concatenate([np.asarray(goal, np.float64), np.asarray(start, np.float64)])
+    key = (scene, where.tobytes())
+    if key not in _FIELDS:
+        _FIELDS[key] = GeodesicField(scene_map, goal, start)
+    return _FIELDS[key]
+
+
 class HumanReward:
     """The human cost's terms step by step for one env: :meth:`start`, then :meth:`step`.
 
@@ -256,10 +276,14 @@ class HumanReward:
         self._collisions = 0
 
     def field(self, goal: FloatArray, start: FloatArray) -> GeodesicField:
-        """The geodesic field of ``goal`` (built on first use)."""
+        """The geodesic field of ``goal`` (built on first use, shared by every reward of the
+        same scene in this process: the training envs, the teacher's and the evaluation's).
+
+        Its grid spans the scene, the goal and the first episode's ``start`` toward it.
+        """
         key = np.round(np.asarray(goal, dtype=np.float64), 6).tobytes()
         if key not in self._fields:
-            self._fields[key] = GeodesicField(self.scene_map, goal, start)
+            self._fields[key] = shared_field(self.scene_map, goal, start)
         return self._fields[key]
 
     def start(self, obs: NDArray[Any], info: dict[str, Any]) -> None:

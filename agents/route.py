@@ -120,6 +120,20 @@ class RouteTeacher:
             force *= self.force_limit / norm
         return np.clip(force / self.max_force, -1.0, 1.0).astype(np.float32)
 
+    def plan_command(self, obs: NDArray[np.float32], reach: float) -> NDArray[np.float32]:
+        """The command of a :class:`agents.body.HumanBody` policy that pursues the route.
+
+        The planned point at the carrot (the goal near the end): its offset from the wrist
+        as seen, in units of ``reach`` m, clipped to [-1, 1]. The person's arm then pulls
+        toward it with its own stiffness and damping, so the teacher's gains play no part.
+        """
+        x = obs[OBS_WRIST].astype(np.float64)
+        v = obs[OBS_VELOCITY].astype(np.float64)
+        goal = obs[OBS_GOAL].astype(np.float64)
+        k = int(np.argmin(np.linalg.norm(self._ends - goal, axis=1)))
+        carrot, _ = self._pursuit(self.routes[k], self._arc[k], x + v * self.delay_s, goal)
+        return np.clip((carrot - x) / reach, -1.0, 1.0).astype(np.float32)
+
     def _pursuit(
         self, route: FloatArray, arc: FloatArray, x: FloatArray, goal: FloatArray
     ) -> tuple[FloatArray, FloatArray]:

@@ -51,7 +51,7 @@ from agents.limits import (
     HumanLimits,
     Limits,
 )
-from agents.body import HumanBody
+from agents.body import HumanBody, body_params
 from agents.pretrain import AnchoredOptimizer, actor_parameters, pretrain
 from agents.route import RouteTeacher
 from agents.trained import (
@@ -446,6 +446,52 @@ PRETRAIN_DATA = "pretrain_data.npz"
 """The labelled imitation data of a ``--bc-weight`` run (raw observations, labels)."""
 
 
+class SceneCycle(gym.Env[Any, Any]):
+    """The scenes of a ``human`` run as one env for imitation: episode ``seed`` is on scene
+    ``seed % n`` (``index`` says which), so the teacher's episodes cover every scene."""
+
+    def __init__(self, envs: list[gym.Env[Any, Any]]) -> None:
+        self.envs = envs
+        self.index = 0
+        self.observation_space = envs[0].observation_space
+        self.action_space = envs[0].action_space
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Reset the scene of ``seed`` (the next one in turn without a seed)."""
+        self.index = (self.index + 1) % len(self.envs) if seed is None else seed % len(self.envs)
+        return self.envs[self.index].reset(seed=seed, options=options)
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        """Step the current scene."""
+        return self.envs[self.index].step(action)
+
+    def close(self) -> None:
+        """Close every scene's env."""
+        for env in self.envs:
+            env.close()
+
+
+def _body_teacher(config: TrainConfig) -> tuple[SceneCycle, Any]:
+    """The scenes of a ``human`` run and the label of the route teacher in its body.
+
+    Each scene's teacher plans its routes from the scene's geometry
+    (:meth:`agents.route.RouteTeacher.from_env`) and sees the world as the body does, one
+    reaction delay late; its label is the planned point it would command
+    (:meth:`~agents.route.RouteTeacher.plan_command`).
+    """
+    envs = [make_body_env(config, env_id) for env_id in config.env_ids]
+    delay = body_params(**config.person).delay
+    teachers = [RouteTeacher.from_env(env, delay_s=delay) for env in envs]
+    cycle = SceneCycle(envs)
+
+    def label(obs: Any) -> Any:
+        return teachers[cycle.index].plan_command(obs, config.reach)
+
+    return cycle, label
+
+
 def _pretrain(model: Any, config: TrainConfig, venv: Any, out: Path) -> dict[str, Any]:
     """Imitate the route teacher (:mod:`agents.pretrain`) before the RL algorithm starts.
 
@@ -455,14 +501,19 @@ def _pretrain(model: Any, config: TrainConfig, venv: Any, out: Path) -> dict[str
     ``bc_weight`` the labelled data is kept in ``out/pretrain_data.npz`` for the
     imitation term, so a resumed run keeps it too.
     """
-    limits = config.limits()
-    assert limits is not None
-    env = make_env(config.assistance, config.env_kwargs, config.max_episode_steps,
-                   config.modes, limits, config.mode_weights)  # fmt: skip
-    teacher = RouteTeacher.from_env(env, delay_s=limits.delay_s, force_limit=limits.force_limit_n)
+    env: Any
+    if config.human:
+        env, label = _body_teacher(config)
+    else:
+        limits = config.limits()
+        assert limits is not None
+        env = make_env(config.assistance, config.env_kwargs, config.max_episode_steps,
+                       config.modes, limits, config.mode_weights)  # fmt: skip
+        teacher = RouteTeacher.from_env(env, delay_s=limits.delay_s,
+                                        force_limit=limits.force_limit_n)  # fmt: skip
 
-    def label(obs: Any) -> Any:
-        return teacher(obs, {})
+        def label(obs: Any) -> Any:
+            return teacher(obs, {})
 
     driven, data, mean, var, record = pretrain(
         model, config.algo, env, label, config.pretrain_config(), config.seed + 7_000_000,

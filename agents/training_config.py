@@ -193,11 +193,6 @@ class TrainConfig:
                 f"n_envs={self.n_envs} < {len(self.env_ids)} scenes: every scene needs an env "
                 "copy (--n-envs at least the number of --env-ids)"
             )
-        if self.pretrain_episodes:
-            raise ValueError(
-                "--pretrain-episodes imitates a force teacher: it needs --body limits (the human "
-                "body learns from its own cost)"
-            )
         if self.vec_env == "native":
             raise ValueError("--vec-env native needs --body limits (use subproc or dummy)")
 

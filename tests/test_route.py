@@ -37,6 +37,19 @@ def test_follows_the_route_of_the_observed_goal() -> None:
     np.testing.assert_allclose(action, [17.0 / 40.0, 0.0, 0.0], atol=1e-6)
 
 
+def test_plan_command_puts_the_planned_point_on_the_carrot() -> None:
+    """In a body (reach 0.1 m): the carrot 5 cm along B is the command 0.5 in y; with a
+    delay the carrot is ahead of the predicted wrist; at the end the goal itself."""
+    teacher = RouteTeacher(ROUTES, delay_s=0.0)
+    np.testing.assert_allclose(teacher.plan_command(_obs([0, 0, 0], [0, 0, 0], [0, 1, 0]), 0.1),
+                               [0.0, 0.5, 0.0], atol=1e-6)  # fmt: skip
+    late = RouteTeacher(ROUTES, delay_s=0.1)
+    command = late.plan_command(_obs([0, 0.2, 0], [0, 0.5, 0], [0, 1, 0]), 0.1)
+    np.testing.assert_allclose(command, [0.0, 1.0, 0.0], atol=1e-6)  # (0.25 + 0.05 - 0.2)/0.1
+    end = teacher.plan_command(_obs([0, 0.98, 0], [0, 0, 0], [0, 1.0, 0.01]), 0.1)
+    np.testing.assert_allclose(end, [0.0, 0.2, 0.1], atol=1e-6)  # (goal - x) / reach
+
+
 def test_pulls_to_the_goal_at_the_end_and_predicts_through_the_delay() -> None:
     teacher = RouteTeacher(ROUTES, delay_s=0.1)
     # 2 cm before the goal, moving at 0.1 m/s toward it: predicted 1 cm before it.

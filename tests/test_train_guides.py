@@ -1,7 +1,8 @@
 """Training never reads the guides: two ``pvf train --modes none`` runs, same seeds, one with
 the shipped library and one with its guides bent 4 cm mid-route (ends unchanged), give
-identical policy parameters, observation statistics, learning curves and evaluations
-(only the tracking error, measured against the guides, may differ). The env's own reward,
+identical policy parameters, observation statistics, pre-training (the route teacher
+plans from the scene), learning curves and evaluations (only the tracking error, measured
+against the guides, may differ). The env's own reward,
 which measures progress along the guide, does differ between the two libraries: the
 human body's cost is what keeps the guides out."""
 
@@ -43,6 +44,7 @@ def train(out: Path, algo: str, extra: list[str]) -> dict[str, Any]:
             "--n-envs", "2", "--vec-env", "dummy", "--max-episode-steps", "120", *budget,
             "--curve-episodes", "1", "--final-eval-episodes", "1",
             "--final-eval-modes", "none", "--no-progress", "--seed", "3", "--out", str(out),
+            "--pretrain-episodes", "2", "--dagger-rounds", "1",
             *extra]  # fmt: skip
     assert main(argv) == 0
     return json.loads((out / "model.json").read_text())
@@ -87,6 +89,8 @@ def test_runs_with_bent_guides_give_identical_policies(
     assert a["learning_curve"] == b["learning_curve"] and a["learning_curve"]
     assert without_tracking(a["evaluation"]) == without_tracking(b["evaluation"])
     assert a["body"] == b["body"] and a["scenes"] == [pvf_gym.ENV_ID]
+    rounds = [{k: v for k, v in r.items()} for r in a["pretraining"]["rounds"]]
+    assert rounds == b["pretraining"]["rounds"] and len(rounds) == 2
 
     # Trained on Cupboard-v0 only: the benchmark refuses it on another scene in one line.
     capsys.readouterr()
@@ -101,7 +105,7 @@ def test_runs_with_bent_guides_give_identical_policies(
 
 def test_bad_body_flags_are_one_line_with_status_2(capsys: pytest.CaptureFixture[str]) -> None:
     for argv, message in (
-        (["--modes", "none", "--pretrain-episodes", "5"], "needs --body limits"),
+        (["--modes", "none", "--vec-env", "native"], "needs --body limits"),
         (["--modes", "none", "--person", "stiffness=3"], "unknown person parameter 'stiffness'"),
         (["--modes", "none", "--effort-weight", "-1"], "effort_weight=-1.0 must be"),
         (["--modes", "none", "--n-envs", "2"], "n_envs=2 < 4 scenes"),
