@@ -34,7 +34,7 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, replace
 from pathlib import Path
 from typing import Any, Protocol
@@ -269,6 +269,11 @@ class BodyOperator(BoundOperator):
         self._body: Body | None = None
         self._fresh = True
         self._seed: int | None = None
+        self._dt = 0.0
+        self._max_force = 0.0
+        self._rows: list[Body] = []
+        self._row_fresh: list[bool] = []
+        self._row_seeds: list[int | None] = []
 
     def on_bind(self, facts: EnvFacts) -> None:
         """A body at the env's ``dt`` and ``max_force``; refuse a scene it was not trained on."""
@@ -279,13 +284,21 @@ class BodyOperator(BoundOperator):
                 f"{name!r} (an untrained scene): train it there (pvf train --env-ids) or leave "
                 "it out of --operators"
             )
+        self._dt, self._max_force = facts.dt, facts.max_force
         self._body = Body(self.params, facts.dt, facts.max_force, self.reach)
         self._fresh = True
+        self._rows = []
 
     def reset(self, seed: int | None = None) -> None:
         """A new episode: the next observation is its first; ``seed`` fixes the motor noise."""
         self._fresh = True
         self._seed = seed
+
+    def _scaled(self, seen: NDArray[np.float32]) -> NDArray[np.float32]:
+        """What the policy sees: the felt force in its training env's units."""
+        scaled = np.array(seen, dtype=np.float32)
+        scaled[..., OBS_FORCE] *= np.float32(self._max_force / self.train_max_force)
+        return scaled
 
     def __call__(self, obs: NDArray[np.float32], info: dict[str, Any]) -> NDArray[np.float32]:
         """The arm's force (env units) for the policy's plan on the delayed observation."""
@@ -297,9 +310,45 @@ class BodyOperator(BoundOperator):
             self._fresh = False
         else:
             seen = body.observe(obs)
-        scaled = np.array(seen, dtype=np.float32)
-        scaled[OBS_FORCE] *= np.float32(body.max_force / self.train_max_force)
-        return body.env_action(body.force(self.policy.predict(scaled)))
+        return body.env_action(body.force(self.policy.predict(self._scaled(seen))))
+
+    def reset_batch(self, seeds: Sequence[int | None], mask: NDArray[np.bool_]) -> None:
+        """Rows of ``mask`` start new episodes with ``seeds`` (a full mask sets the row count)."""
+        rows = np.asarray(mask, dtype=np.bool_)
+        if rows.ndim != 1 or len(seeds) != len(rows):
+            raise ValueError(f"reset_batch needs one seed per row, got {len(seeds)} for {rows.shape}")
+        if self._body is None:
+            raise RuntimeError(f"{self.name}: call bind(env) before the first step")
+        if rows.all() and len(rows) != len(self._rows):
+            self._rows = [Body(self.params, self._dt, self._max_force, self.reach) for _ in rows]
+            self._row_fresh = [True] * len(rows)
+            self._row_seeds = [None] * len(rows)
+        if len(rows) != len(self._rows):
+            raise ValueError(f"{self.name}: a mask of {len(rows)} rows for {len(self._rows)}")
+        for k in np.flatnonzero(rows).tolist():
+            self._row_fresh[k], self._row_seeds[k] = True, seeds[k]
+
+    def act_batch(self, obs: NDArray[np.float32], infos: dict[str, Any]) -> NDArray[np.float32]:
+        """The (n, 3) forces of n rows: each row its own :class:`Body`, as :meth:`__call__`.
+
+        One policy call for every row (``predict_batch`` when the policy has it, which gives
+        row k what ``predict`` gives it), so row k acts as the same episode alone.
+        """
+        rows = np.asarray(obs)
+        if len(rows) != len(self._rows):
+            raise ValueError(f"{self.name}: {len(rows)} observations for {len(self._rows)} rows")
+        seen = []
+        for k, body in enumerate(self._rows):
+            if self._row_fresh[k]:
+                seen.append(body.start(rows[k], self._row_seeds[k]))
+                self._row_fresh[k] = False
+            else:
+                seen.append(body.observe(rows[k]))
+        scaled = self._scaled(np.stack(seen))
+        batch = getattr(self.policy, "predict_batch", None)
+        commands = batch(scaled) if callable(batch) else [self.policy.predict(r) for r in scaled]
+        return np.stack([body.env_action(body.force(c))
+                         for body, c in zip(self._rows, commands, strict=True)])  # fmt: skip
 
     def __repr__(self) -> str:
         return f"BodyOperator({self.name!r}, params={self.params})"

@@ -47,11 +47,11 @@ import gymnasium as gym
 import numpy as np
 
 import pvf_gym
+from agents.body import HumanBody, body_params
 from agents.limits import (
     HumanLimits,
     Limits,
 )
-from agents.body import HumanBody, body_params
 from agents.pretrain import AnchoredOptimizer, actor_parameters, pretrain
 from agents.route import RouteTeacher
 from agents.trained import (

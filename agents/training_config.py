@@ -16,6 +16,8 @@ import gymnasium as gym
 import numpy as np
 
 import pvf_gym
+from agents.body import REACH, body_params
+from agents.human_cost import HumanCost
 from agents.limits import (
     DEFAULT_ARM_DAMPING_NS_PER_M,
     DEFAULT_DELAY_S,
@@ -23,8 +25,6 @@ from agents.limits import (
     DEFAULT_FORCE_RATE_N_PER_S,
     Limits,
 )
-from agents.body import REACH, body_params
-from agents.human_cost import HumanCost
 from agents.pretrain import PretrainConfig
 from pvf_gym.control import ASSISTANCE_MODES
 

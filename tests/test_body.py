@@ -144,3 +144,40 @@ def test_operator_refuses_a_scene_it_was_not_trained_on() -> None:
     op = BodyOperator(LinearPolicy(), PersonParams(), REACH, ["cupboard.xml"], 40.0)
     with pytest.raises(ValueError, match=r"not on 'fork_cupboard.xml' \(an untrained scene\)"):
         bind_operator(op, env)
+
+
+def test_batch_rows_act_as_the_same_episodes_alone() -> None:
+    """act_batch row k (its own body, seed and noise) is what a lone operator does for copy k,
+    through a partial reset of the even rows."""
+    params = PersonParams(signal_noise=0.1)
+    envs = [gym.make(pvf_gym.ENV_ID, assistance="multi") for _ in range(3)]
+    files = [scene_file(envs[0].unwrapped.scene)]
+    batched = BodyOperator(LinearPolicy(), params, REACH, files, 40.0)
+    bind_operator(batched, envs[0])
+    seeds = [4, 5, 6]
+    firsts = [env.reset(seed=s, options={"task": "upper"}) for env, s in zip(envs, seeds, strict=True)]
+    obs = np.stack([o for o, _ in firsts])
+    batched.reset_batch(seeds, np.ones(3, dtype=np.bool_))
+    actions = []
+    for t in range(30):
+        if t == 15:
+            for k in (0, 2):
+                obs[k] = envs[k].reset(seed=seeds[k] + 10, options={"task": "lower"})[0]
+            batched.reset_batch([s + 10 for s in seeds], np.array([True, False, True]))
+        a = batched.act_batch(obs, {})
+        actions.append(a)
+        for k, env in enumerate(envs):
+            obs[k] = env.step(a[k])[0]
+    for k in range(3):
+        env = gym.make(pvf_gym.ENV_ID, assistance="multi")
+        alone = BodyOperator(LinearPolicy(), params, REACH, files, 40.0)
+        bind_operator(alone, env)
+        o, info = env.reset(seed=seeds[k], options={"task": "upper"})
+        alone.reset(seeds[k])
+        for t in range(30):
+            if t == 15 and k != 1:
+                o, info = env.reset(seed=seeds[k] + 10, options={"task": "lower"})
+                alone.reset(seeds[k] + 10)
+            a = alone(o, info)
+            np.testing.assert_array_equal(a, actions[t][k])
+            o, _, _, _, info = env.step(a)

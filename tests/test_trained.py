@@ -17,8 +17,8 @@ import pvf_gym
 from agents import trained
 from agents.body import BodyOperator
 from agents.person import PersonParams
-from agents.training_config import registered_scenes
 from agents.trained import META_FILE, MODEL_FILE, NORM_FILE
+from agents.training_config import registered_scenes
 from pvf_gym.benchmark import run_episode
 from pvf_gym.benchmark.operator import bind_operator
 from pvf_gym.cli import main

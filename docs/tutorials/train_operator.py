@@ -1,8 +1,8 @@
 """A short training run: PPO on the env with ``pvf train``, then the model as an operator.
 
 The budget here (2,048 steps) is a smoke run that shows every step of the pipeline in
-about a minute; the shipped operators took 80k-300k steps after imitation of a route
-teacher (``assets/operators/*/model.json`` holds their commands). Run:
+about a minute; the shipped operators were trained in a human body after imitation of a
+route teacher (``assets/operators/*/model.json`` holds their commands). Run:
 
     python train_operator.py [--out DIR] [--timesteps 2048]
 """
