@@ -204,10 +204,7 @@ class HumanBody(gym.Wrapper[Any, Any, Any, Any]):
         self, *, seed: int | None = None, options: Mapping[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Draw the mode, reset the env, start the body and the cost on the first state."""
-        opts = {"assistance": self.draws.draw(seed), **(options or {})}
-        self.mode = str(opts["assistance"])
-        obs, info = self.env.reset(seed=seed, options=opts)
-        info["assistance"] = self.mode
+        obs, info, self.mode = self.draws.reset(self.env, seed, options)
         self.reward_of.start(obs, info)
         return self.body.start(obs, seed), info
 

@@ -36,6 +36,7 @@ The limits, with defaults inside the scripted population's ranges (:mod:`agents.
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from dataclasses import asdict, dataclass
 from typing import Any
 
@@ -241,6 +242,19 @@ class ModeDraw:
             self._rng = np.random.default_rng(seed)
         return self.modes[int(self._rng.choice(len(self.modes), p=self.mode_p))]
 
+    def reset(
+        self, env: gym.Env[Any, Any], seed: int | None, options: Mapping[str, Any] | None
+    ) -> tuple[Any, dict[str, Any], str]:
+        """Reset ``env`` in the drawn mode: (obs, info, mode), ``info["assistance"]`` the mode.
+
+        The env's own reset option sets the mode; one the caller passes wins over the draw.
+        """
+        opts = {"assistance": self.draw(seed), **(options or {})}
+        mode = str(opts["assistance"])
+        obs, info = env.reset(seed=seed, options=opts)
+        info["assistance"] = mode
+        return obs, info, mode
+
 
 class HumanLimits(gym.Wrapper[Any, Any, Any, Any]):
     """Training wrapper: mode and task drawn per episode, delayed obs, limited force.
@@ -272,11 +286,7 @@ class HumanLimits(gym.Wrapper[Any, Any, Any, Any]):
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
         """Draw the mode, reset the env, fill the delay FIFO with the first observation."""
-        # The env's own reset option sets the mode; one the caller passes wins over the draw.
-        opts = {"assistance": self.draws.draw(seed), **(options or {})}
-        self.mode = str(opts["assistance"])
-        obs, info = self.env.reset(seed=seed, options=opts)
-        info["assistance"] = self.mode
+        obs, info, self.mode = self.draws.reset(self.env, seed, options)
         return self.state.reset(obs), info
 
     def step(self, action: Any) -> tuple[NDArray[np.float32], Any, bool, bool, dict[str, Any]]:
