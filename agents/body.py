@@ -326,7 +326,7 @@ class BodyOperator(BoundOperator):
             self._row_fresh[k], self._row_seeds[k] = True, seeds[k]
 
     def act_batch(self, obs: NDArray[np.float32], infos: dict[str, Any]) -> NDArray[np.float32]:
-        """The (n, 3) forces of n rows: each row its own :class:`Body`, as :meth:`__call__`.
+        """The (n, 3) forces of n rows: each row its own :class:`Body`, as ``__call__`` alone.
 
         One policy call for every row (``predict_batch`` when the policy has it, which gives
         row k what ``predict`` gives it), so row k acts as the same episode alone.

@@ -23,7 +23,7 @@ cupboard contact).
 **Why in the agents layer, not the env.** Effort is the *arm's* force, which only the body
 knows (the env's action may be any operator's), and the geodesic needs the scene map,
 which lives in :mod:`agents.scene_map`. The env therefore keeps its own reward for other
-users, and :class:`HumanBody` replaces it; ``pvf_gym`` never imports ``agents``.
+users, and :class:`agents.body.HumanBody` replaces it; ``pvf_gym`` never imports ``agents``.
 
 **Defaults** (:meth:`HumanCost.defaults`), in units of seconds of time (``time_weight`` = 1
 per s), set by normalisations, not fitted (a fit on the unassisted column was not done):

@@ -36,7 +36,7 @@ progress along the task's guide)."""
 
 
 def registered_scenes() -> list[str]:
-    """Every registered scene's env id: ``Cupboard-v0`` and :data:`pvf_gym.SCENE_ENVS`."""
+    """Every registered scene's env id: ``Cupboard-v0`` and ``pvf_gym.SCENE_ENVS``."""
     return [pvf_gym.ENV_ID, *pvf_gym.SCENE_ENVS]
 
 ALGOS = ("ppo", "sac")

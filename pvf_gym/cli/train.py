@@ -2,13 +2,14 @@
 
     pvf train --algo ppo --assistance multi --timesteps 600000 --seed 0 --out runs/ppo_multi
     pvf train --resume runs/ppo_multi            # continue from the latest checkpoint
-    pvf train --algo ppo --modes none,single,multi --out runs/ppo
-        # a practised user: a person's body (agents.body) on every registered scene, the
-        # human cost (agents.human_cost) as its reward; never shown the guides
-    pvf train --algo ppo --modes none --out runs/ppo_naive   # a naive user: "none" only
+    pvf train --algo ppo --modes none,single,multi --out runs/ppo   # a practised user
+    pvf train --algo ppo --modes none --out runs/ppo_naive          # a naive user
     pvf train --algo ppo --modes none,single,multi --body limits --pretrain-episodes 60 \
-        --critic-warmup-steps 20000 --out runs/ppo_limits  # the older force command under
-        # a person's limits, on the env's reward, first imitating the route teacher
+        --critic-warmup-steps 20000 --out runs/ppo_limits  # the older force command
+
+A ``--modes`` run trains a policy in a person's body (``agents.body``) on every registered
+scene, with the human cost (``agents.human_cost``) as its reward, never shown the guides;
+``--body limits`` trains a force command under a person's limits on the env's reward.
 
 The options beyond --algo, --assistance, --timesteps, --seed and --out (envs, normalisation,
 episode length, network, hyperparameters, env reward kwargs) have defaults, shown by
