@@ -47,6 +47,7 @@ import gymnasium as gym
 import numpy as np
 
 import pvf_gym
+from agents.body import HumanBody, body_params
 from agents.limits import (
     HumanLimits,
     Limits,
@@ -59,6 +60,7 @@ from agents.trained import (
     MODEL_FILE,
     NORM_FILE,
     TrainedOperator,
+    embodied,
     limited,
     write_json_atomic,
 )
@@ -70,6 +72,7 @@ from agents.training_config import (
     EVAL_SEED_BASE,
     RUN_FILE,
     TrainConfig,
+    body_meta,
     limits_meta,
     versions,
 )
@@ -132,6 +135,20 @@ def make_env(
     return _SuccessInfo(env)
 
 
+def make_body_env(config: TrainConfig, env_id: str) -> gym.Env[Any, Any]:
+    """One training env of a ``human`` body run: ``env_id`` in a :class:`~agents.body.HumanBody`.
+
+    The body draws the mode per episode and rewards the human cost; the time limit is
+    inside it (module level, so SubprocVecEnv can pickle the factory).
+    """
+    import pvf_gym  # noqa: F401  (registers the env in a fresh worker interpreter)
+
+    env = gym.make(env_id, max_episode_steps=config.max_episode_steps, **config.env_kwargs)
+    body = HumanBody(env, modes=config.modes, mode_weights=config.mode_weights or None,
+                     cost=config.human_cost(), reach=config.reach, **config.person)  # fmt: skip
+    return _SuccessInfo(body)
+
+
 def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
     """``n_envs`` envs in a VecMonitor (episode returns, lengths and success for the logs)."""
     from stable_baselines3.common.vec_env import DummyVecEnv, SubprocVecEnv, VecMonitor
@@ -146,6 +163,10 @@ def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
         config.mode_weights,
     )
     fns = [factory] * n_envs
+    if config.human:
+        scenes = config.env_ids
+        fns = [functools.partial(make_body_env, config, scenes[i % len(scenes)])
+               for i in range(n_envs)]  # fmt: skip
     if kind == "native":
         from agents.vector import NativeVecEnv
 
@@ -156,6 +177,26 @@ def _vec_env(config: TrainConfig, n_envs: int, kind: str) -> Any:
         return VecMonitor(native, info_keywords=("is_success",))
     venv = SubprocVecEnv(fns) if kind == "subproc" and n_envs > 1 else DummyVecEnv(fns)
     return VecMonitor(venv, info_keywords=("is_success",))
+
+
+class WallLimit:
+    """Stop learning once the run's wall time reaches ``seconds`` (``--wall-limit``).
+
+    A budget in wall time on a shared machine, where steps per second vary with the other
+    load: the run keeps whole rollouts, records the timesteps it reached, and ``--timesteps``
+    of that number reproduces it.
+    """
+
+    @staticmethod
+    def make(seconds: float, start: float) -> Any:
+        """The callback; checks the time after every vector step."""
+        from stable_baselines3.common.callbacks import BaseCallback
+
+        class _Limit(BaseCallback):
+            def _on_step(self) -> bool:
+                return time.time() - start < seconds
+
+        return _Limit()
 
 
 class TqdmProgress:
@@ -258,19 +299,21 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
         _close_interrupted_segment(segments, ckpt_path, ckpt_steps)
 
     venv = _vec_env(config, config.n_envs, config.vec_env)
-    eval_env = _vec_env(config, 1, "dummy")
+    # A --modes run draws its curve from its own episodes (ModeCurve): no eval env.
+    eval_env = None if config.modes else _vec_env(config, 1, "dummy")
     if ckpt_path is not None:
         if config.normalize:
             venv = VecNormalize.load(str(norm_ckpt), venv)
             venv.training = True
     elif config.normalize:
         venv = VecNormalize(venv, norm_obs=True, norm_reward=True, gamma=config.hparams["gamma"])
-    if config.normalize:
+    if config.normalize and eval_env is not None:
         # Evaluation sees observations normalised by the training statistics (synced by
         # EvalCallback) and the env's raw rewards.
         eval_env = VecNormalize(eval_env, training=False, norm_reward=False)
     venv.seed(config.seed)
-    eval_env.seed(config.seed + 1)
+    if eval_env is not None:
+        eval_env.seed(config.seed + 1)
 
     if ckpt_path is not None:
         model = algo_cls[config.algo].load(str(ckpt_path), env=venv, device="cpu")
@@ -338,6 +381,8 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
                 verbose=0,
             )
         )
+    if config.wall_limit_s:
+        callbacks.append(WallLimit.make(config.wall_limit_s, start))
     if config.progress_bar:
         callbacks.append(TqdmProgress.make(config.timesteps, int(model.num_timesteps)))
     remaining = max(config.timesteps - int(model.num_timesteps), 0)
@@ -354,14 +399,20 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
     if config.normalize:
         norm_meta = _save_obs_stats(venv, out / NORM_FILE)
     venv.close()
-    eval_env.close()
+    if eval_env is not None:
+        eval_env.close()
 
     operator: Any = TrainedOperator.from_files(out, model, norm_meta)
-    limits_record = limits_meta(config)
+    limits_record = None if config.human else limits_meta(config)
+    body_record = body_meta(config) if config.human else None
     if limits_record is not None:
         operator = limited(operator, limits_record)
+    if body_record is not None:
+        operator = embodied(operator, body_record)
     evaluation = evaluate(operator, config)
     segment.update(to_timesteps=int(model.num_timesteps), wall_time_s=round(train_wall, 1))
+    if int(model.num_timesteps) < config.timesteps:
+        segment["stopped_by_wall_limit_s"] = config.wall_limit_s
     all_segments = segments + [segment]
     meta = {
         **run_record,
@@ -379,6 +430,8 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
         "final_eval_wall_time_s": round(time.time() - start - train_wall, 1),
         "evaluation": evaluation,
         "limits": limits_record,
+        "body": body_record,
+        "scenes": body_record["env_ids"] if body_record else [pvf_gym.ENV_ID],
         "pretraining": pretraining,
         "modes": list(config.modes),
         "learning_curve": read_curve(out),
@@ -393,6 +446,52 @@ PRETRAIN_DATA = "pretrain_data.npz"
 """The labelled imitation data of a ``--bc-weight`` run (raw observations, labels)."""
 
 
+class SceneCycle(gym.Env[Any, Any]):
+    """The scenes of a ``human`` run as one env for imitation: episode ``seed`` is on scene
+    ``seed % n`` (``index`` says which), so the teacher's episodes cover every scene."""
+
+    def __init__(self, envs: list[gym.Env[Any, Any]]) -> None:
+        self.envs = envs
+        self.index = 0
+        self.observation_space = envs[0].observation_space
+        self.action_space = envs[0].action_space
+
+    def reset(
+        self, *, seed: int | None = None, options: dict[str, Any] | None = None
+    ) -> tuple[Any, dict[str, Any]]:
+        """Reset the scene of ``seed`` (the next one in turn without a seed)."""
+        self.index = (self.index + 1) % len(self.envs) if seed is None else seed % len(self.envs)
+        return self.envs[self.index].reset(seed=seed, options=options)
+
+    def step(self, action: Any) -> tuple[Any, Any, bool, bool, dict[str, Any]]:
+        """Step the current scene."""
+        return self.envs[self.index].step(action)
+
+    def close(self) -> None:
+        """Close every scene's env."""
+        for env in self.envs:
+            env.close()
+
+
+def _body_teacher(config: TrainConfig) -> tuple[SceneCycle, Any]:
+    """The scenes of a ``human`` run and the label of the route teacher in its body.
+
+    Each scene's teacher plans its routes from the scene's geometry
+    (:meth:`agents.route.RouteTeacher.from_env`) and sees the world as the body does, one
+    reaction delay late; its label is the planned point it would command
+    (:meth:`~agents.route.RouteTeacher.plan_command`).
+    """
+    envs = [make_body_env(config, env_id) for env_id in config.env_ids]
+    delay = body_params(**config.person).delay
+    teachers = [RouteTeacher.from_env(env, delay_s=delay) for env in envs]
+    cycle = SceneCycle(envs)
+
+    def label(obs: Any) -> Any:
+        return teachers[cycle.index].plan_command(obs, config.reach)
+
+    return cycle, label
+
+
 def _pretrain(model: Any, config: TrainConfig, venv: Any, out: Path) -> dict[str, Any]:
     """Imitate the route teacher (:mod:`agents.pretrain`) before the RL algorithm starts.
 
@@ -402,14 +501,19 @@ def _pretrain(model: Any, config: TrainConfig, venv: Any, out: Path) -> dict[str
     ``bc_weight`` the labelled data is kept in ``out/pretrain_data.npz`` for the
     imitation term, so a resumed run keeps it too.
     """
-    limits = config.limits()
-    assert limits is not None
-    env = make_env(config.assistance, config.env_kwargs, config.max_episode_steps,
-                   config.modes, limits, config.mode_weights)  # fmt: skip
-    teacher = RouteTeacher.from_env(env, delay_s=limits.delay_s, force_limit=limits.force_limit_n)
+    env: Any
+    if config.human:
+        env, label = _body_teacher(config)
+    else:
+        limits = config.limits()
+        assert limits is not None
+        env = make_env(config.assistance, config.env_kwargs, config.max_episode_steps,
+                       config.modes, limits, config.mode_weights)  # fmt: skip
+        teacher = RouteTeacher.from_env(env, delay_s=limits.delay_s,
+                                        force_limit=limits.force_limit_n)  # fmt: skip
 
-    def label(obs: Any) -> Any:
-        return teacher(obs, {})
+        def label(obs: Any) -> Any:
+            return teacher(obs, {})
 
     driven, data, mean, var, record = pretrain(
         model, config.algo, env, label, config.pretrain_config(), config.seed + 7_000_000,
