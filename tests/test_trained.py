@@ -23,7 +23,6 @@ from pvf_gym.benchmark import run_episode
 from pvf_gym.benchmark.operator import bind_operator
 from pvf_gym.cli import main
 
-SHIPPED = ("ppo_multi", "sac_multi")
 SHIPPED_BODIES = ("ppo", "sac", "ppo_naive", "sac_naive")
 """The shipped operators trained in a human body (agents.body): practised and naive."""
 ALL_MODES = ("none", "single", "multi")
@@ -135,39 +134,11 @@ def test_shipped_operator_replays_its_episode(name: str) -> None:
     env.close()
 
 
-def test_shipped_models_are_listed() -> None:
-    assert set(SHIPPED) <= set(agents.available())
-    for name in SHIPPED:
-        folder = trained.operators_root() / name
-        assert (folder / MODEL_FILE).stat().st_size < 5 * 2**20
-        meta = json.loads((folder / META_FILE).read_text())
-        assert meta["command"].startswith(f"pvf train --algo {meta['algo']} --assistance multi")
-        for task in ("upper", "lower"):
-            assert meta["evaluation"]["multi"][task]["success_rate"] >= 0.9
-
-
-@pytest.mark.parametrize("name", SHIPPED)
-def test_shipped_model_acts_deterministically(name: str) -> None:
-    operator, again = agents.load(name), agents.load(name)
-    env = gym.make(pvf_gym.ENV_ID, assistance="multi")
-    obs, info = env.reset(seed=5)
-    action = operator(obs, info)
-    assert action.dtype == np.float32 and action.shape == (3,)
-    assert np.all(np.abs(action) <= 1.0)
-    np.testing.assert_array_equal(action, operator(obs, info))
-    np.testing.assert_array_equal(action, again(obs, info))
-    first = run_episode(env, operator, seed=11, task="upper")
-    second = run_episode(env, operator, seed=11, task="upper")
-    np.testing.assert_array_equal(first.positions, second.positions)
-    assert first.success == second.success and first.n_collisions == second.n_collisions
-    env.close()
-
-
 @pytest.fixture
 def model_copy(tmp_path: Path) -> Path:
     """A writable copy of the shipped PPO model folder (it has normalisation stats)."""
     folder = tmp_path / "ppo_copy"
-    shutil.copytree(trained.operators_root() / "ppo_multi", folder)
+    shutil.copytree(trained.operators_root() / "ppo", folder)
     return folder
 
 
@@ -225,7 +196,7 @@ def test_bad_files_raise_naming_the_file(
 
 
 def test_unknown_name_lists_the_shipped_models() -> None:
-    with pytest.raises(FileNotFoundError, match="ppo_multi"):
+    with pytest.raises(FileNotFoundError, match="ppo_naive"):
         agents.load("no_such_operator")
     with pytest.raises(FileNotFoundError, match="nowhere/model.zip"):
         agents.load("nowhere/model.zip")
