@@ -500,7 +500,8 @@ def main(argv: Sequence[str] | None = None) -> int:
         try:
             gym.make(pvf_gym.ENV_ID, guides=args.guides).close()
         except (OSError, ValueError) as exc:
-            ap.error(f"--guides {args.guides}: {exc}")
+            print(f"calibrate_population.py: --guides {args.guides}: {exc}", file=sys.stderr)
+            return 2
     if args.kind == "people":
         return (predict_people if args.predict_only else calibrate_people)(args, argv)
 
