@@ -7,8 +7,8 @@ compensation only). They are people of :mod:`agents.person`, drawn from the same
 the same calibrated ranges as the benchmark's users but with their own seed, each
 intending the demonstrated task from the start (no change of mind). Guides learned from
 them are where people of this model go, not where a scripted teacher did
-(:mod:`agents.teacher`, whose demos the shipped guides still come from: see
-``scripts/make_scene_guides.py`` for why).
+(:mod:`agents.teacher`): every shipped scene's demos and guides are theirs
+(``scripts/make_scene_guides.py --out-dir assets``).
 
 Several people demonstrate, :data:`DEMOS_PER_PERSON` demos each per task, rather than one
 person all of them: the benchmark's users are a population, and a guide learned from one
@@ -27,14 +27,16 @@ labelled with its task, as a demonstrator says what they show (``pvf guides lear
 from __future__ import annotations
 
 import os
+from collections.abc import Mapping
 
 import gymnasium as gym
 import numpy as np
 
 import pvf_gym
-from agents.person import make_person
+from agents.person import Range, make_person
 from agents.teacher import START_NOISE, clean_demo, demo_set, demo_tasks, scene_task_guides
-from pvf_gym.guides import DemoSet
+from pvf_gym.guides import DemoSet, GuideLibrary
+from pvf_gym.guides.learn import learn_library
 
 DEMOS_PER_PERSON = 2
 """Demonstrations each person gives of each task (see the module docstring)."""
@@ -52,6 +54,7 @@ def record_demonstrations(
     tasks: tuple[str, ...] | None = None,
     xml_file: str | os.PathLike[str] | None = None,
     per_person: int = DEMOS_PER_PERSON,
+    ranges: Mapping[str, Range] | None = None,
 ) -> DemoSet:
     """Record ``per_task`` demonstrations of each task of the scene; only clean ones are kept.
 
@@ -61,6 +64,8 @@ def record_demonstrations(
     (its ``goal_<task>`` sites), ``xml_file`` to the shipped scene. A demo that fails (the
     person bumped the cupboard or did not place the object) is replaced by another attempt
     of the same person with a new episode seed; at most 5 × ``per_task`` attempts per task.
+    ``ranges``: the draw ranges of the demonstrators (default: the shipped population's),
+    so that a calibration that changes the users' ranges re-teaches the guides with them.
     """
     if per_task < 1:
         raise ValueError(f"per_task={per_task} must be >= 1")
@@ -82,7 +87,7 @@ def record_demonstrations(
                 raise RuntimeError(f"the demonstrators failed too often on task {task!r}")
             person_index = kept // per_person
             person = make_person(seed=[seed, person_index], env=env, change_of_mind=0.0,
-                                 name=f"demonstrator{person_index}")  # fmt: skip
+                                 name=f"demonstrator{person_index}", ranges=ranges)  # fmt: skip
             demo = clean_demo(env, person, task, int(rng.integers(2**31)))
             if demo is not None:
                 trajectories.append(demo)
@@ -93,3 +98,15 @@ def record_demonstrations(
     return demo_set(env, trajectories, labels,
                     {"recorded_by": "agents.demonstrators.record_demonstrations", "seed": seed,
                      "per_task": per_task, "per_person": per_person, "demonstrators": who})  # fmt: skip
+
+
+def task_guides(demos: DemoSet, seed: int = 0) -> GuideLibrary:
+    """One guide per task of ``demos``, learned as ``pvf guides learn --by-task`` learns them.
+
+    The demonstrators say which task each demo shows, so the guides are named by it and no
+    clustering is needed (the fork's routes share most of their way).
+    """
+    if demos.tasks is None:
+        raise ValueError("task_guides: the demo set labels no demo with its task")
+    library, _ = learn_library(demos.trajectories, seed=seed, tasks=list(demos.tasks))
+    return library

@@ -106,7 +106,7 @@ DRAW_RANGES: dict[str, Range] = {
     "speed": (0.15, 0.35),
     "comfort_force": (20.0, 35.0),
     "strength": (50.0, 125.0),
-    "cocontraction": (1.0, 1.0),
+    "cocontraction": (1.0, 3.0),
     "internal_model": (0.7, 1.0),
     "change_of_mind": (0.0, 0.0),
     "route_scatter": (0.005, 0.02),
@@ -115,10 +115,11 @@ DRAW_RANGES: dict[str, Range] = {
 }
 """Built-in ranges a parameter left out is drawn from (uniformly), uncalibrated.
 
-K_h, r, the delay, the strength and the internal model are drawn from their literature ranges, the
-co-contraction as 1 (off: see :class:`PersonParams`); nobody changes their mind (the paper's protocol: each user is told the task of the
-episode, ``pvf benchmark --change-of-mind P`` sets it); the route and speed ranges are what
-``scripts/calibrate_population.py`` fits (the shipped ``assets/population.json`` holds the
+K_h, r, the delay, the strength, the co-contraction and the internal model are drawn from
+their literature ranges (see :class:`PersonParams`); nobody changes their mind (the paper's
+protocol: each user is told the task of the episode, ``pvf benchmark --change-of-mind P``
+sets it); the route and speed ranges are what ``scripts/calibrate_population.py`` fits (the
+shipped ``assets/population.json`` holds only the
 fitted ones, used by :func:`make_people`)."""
 
 ARM_MASS = 1.5
@@ -182,13 +183,14 @@ class PersonParams:
             ``comfort_force`` (:func:`cocontraction_force`); an env whose ``max_force``
             is lower clips the action per axis, as it clips any operator's.
         cocontraction: how many times the arm's stiffness along a pull that leads away
-            from the goal rises above K_h (1-4): people co-contract selectively along a
-            disturbing direction (Burdet et al., Nature 2001; Kadiallah et al., J.
-            Neurophysiol. 2011), and stiffness grows with the force they produce (Tee et al.,
-            Biol. Cybern. 2004). Drawn as 1 (off) in the shipped population: uncalibrated,
-            and at 2.5 with the shipped guides it raised no lower-shelf multi success and
-            multiplied its collision events (``scripts/diagnose_capture.py``, the people
-            results page). A person parameter for a study that wants it.
+            from the goal rises above K_h (1-4; drawn from 1-3): people co-contract
+            selectively along a disturbing direction (Burdet et al., Nature 2001; Kadiallah
+            et al., J. Neurophysiol. 2011), and stiffness grows with the force they produce
+            (Tee et al., Biol. Cybern. 2004). After practice in an unstable field the
+            stiffness along the instability is about two to three times the null field's,
+            with little change across it (Burdet et al. 2001; Franklin et al., J. Neurosci.
+            2007), so the draw spans 1 (a person who has not adapted) to 3. The paper's
+            users practised with the robot before the study.
         internal_model: the fraction of the robot's inertia at the wrist that the person's
             feedforward compensates, 0 (a pure impedance about the plan, which lags and
             overshoots a heavy load) to 1 (a complete internal model) (0-1; drawn from

@@ -12,7 +12,11 @@ centres, each the middle of a uniform range of fixed relative width: the hand ``
 people, seeds ``[12345, i]``, and episode seeds at every evaluation). It prints target
 vs fitted with the residuals, then the **predictions**: the same people, same seeds, in
 "single" and "multi", against the paper's assisted columns (never fitted), each cell
-marked when it misses ±30 %. It writes the ``"people"`` section of ``--out`` (ranges,
+marked when it misses ±30 %. **One world:** unless ``--guides`` names a library, every
+evaluation re-teaches the cupboard's guides with demonstrators drawn from the candidate
+ranges (``agents.demonstrators``, seeds fixed), as the shipped guides are taught by people
+of the shipped ranges; the unassisted error is then measured against the guides that
+population would give. It writes the ``"people"`` section of ``--out`` (ranges,
 calibration, predictions), keeping the rest of the file. ``--predict-only`` recomputes
 only the predictions of the ranges already in ``--out`` (after a change to how people use
 the guides, which does not act without guides and so leaves the fit as it was).
@@ -53,7 +57,9 @@ import argparse
 import datetime as dt
 import os
 import shlex
+import shutil
 import sys
+import tempfile
 import time
 from collections.abc import Sequence
 from multiprocessing import get_context
@@ -72,6 +78,7 @@ import numpy as np
 from scipy.optimize import minimize
 
 import pvf_gym
+from agents.demonstrators import DEMOS_PER_TASK, record_demonstrations, task_guides
 from agents.human import (
     STYLES,
     PopulationSpec,
@@ -196,8 +203,16 @@ class Evaluator(_Fit):
     objective jump whenever a share crossed one user's draw, and leave rare styles out.
     """
 
-    def __init__(self, users: int, episodes: int, workers: int, guides: str | None = None) -> None:
+    def __init__(
+        self,
+        users: int,
+        episodes: int,
+        workers: int,
+        guides: str | None = None,
+        demos_per_task: int = DEMOS_PER_TASK,
+    ) -> None:
         self.users, self.episodes, self.guides = users, episodes, guides
+        self.demos_per_task = demos_per_task
         self.pool = get_context("spawn").Pool(workers, _init_worker) if workers > 1 else None
         self.history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]] = []
 
@@ -280,7 +295,11 @@ def _person_episodes(
     from pvf_gym.benchmark.runner import pin_threads
 
     pin_threads()
-    envs = _ENV.setdefault("people", {})
+    if _ENV.get("people_guides") != guides:  # a world re-taught: its envs, not the last one's
+        for env in _ENV.get("people", {}).values():
+            env.close()
+        _ENV["people"], _ENV["people_guides"] = {}, guides
+    envs = _ENV["people"]
     ranges = {k: (float(v[0]), float(v[1])) for k, v in ranges_json.items()}
     person = person_of_seed(np.random.SeedSequence([POPULATION_SEED, index]), ranges, f"cal{index}")
     out = []
@@ -300,16 +319,44 @@ def _person_episodes(
 class PeopleEvaluator(_Fit):
     """Mean time and error per shelf and mode of ``users`` people, with every evaluation logged."""
 
-    def __init__(self, users: int, episodes: int, workers: int, guides: str | None = None) -> None:
+    def __init__(
+        self,
+        users: int,
+        episodes: int,
+        workers: int,
+        guides: str | None = None,
+        demos_per_task: int = DEMOS_PER_TASK,
+    ) -> None:
         self.users, self.episodes, self.guides = users, episodes, guides
+        self.demos_per_task = demos_per_task
         self.pool = get_context("spawn").Pool(workers) if workers > 1 else None
         self.history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]] = []
+        self.worlds = Path(tempfile.mkdtemp(prefix="pvf_calibration_"))
+
+    def world(self, ranges: dict[str, tuple[float, float]]) -> str:
+        """The guide library the evaluation uses: ``--guides``, else one taught by ``ranges``.
+
+        One world, as in the paper: the shipped guides are learned from demonstrators drawn
+        from the users' own ranges (``agents.demonstrators``), so a candidate population
+        re-teaches them (the same demonstrator seeds at every evaluation, so the objective
+        stays deterministic) and is measured against the guides its own people would give.
+        """
+        if self.guides is not None:
+            return self.guides
+        library = task_guides(record_demonstrations(self.demos_per_task, ranges=ranges))
+        return str(library.save(self.worlds / f"world_{len(self.history)}.npz"))
+
+    def close(self) -> None:
+        """Stop the worker processes and delete the re-taught worlds."""
+        super().close()
+        shutil.rmtree(self.worlds, ignore_errors=True)
 
     def means(
         self, ranges: dict[str, tuple[float, float]], modes: tuple[str, ...] = ("none",)
     ) -> dict[tuple[str, str, str], float]:
         """(shelf, mode, measure) → the mean over people and episodes."""
-        jobs = [({k: list(v) for k, v in ranges.items()}, i, self.episodes, modes, self.guides)
+        guides = self.world(ranges)
+        jobs = [({k: list(v) for k, v in ranges.items()}, i, self.episodes, modes, guides)
                 for i in range(self.users)]  # fmt: skip
         runs = self.pool.map(_person_episodes, jobs) if self.pool else map(_person_episodes, jobs)
         rows = [r for run in runs for r in run]
@@ -382,7 +429,9 @@ def predict_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
         ranges = check_ranges(people["ranges"], str(source))
     except (OSError, KeyError, TypeError, ValueError) as exc:
         raise SystemExit(f"--predict-only needs the 'people' section of {source}: {exc}") from exc
-    evaluator = PeopleEvaluator(args.users, args.episodes, args.workers, args.guides)
+    evaluator = PeopleEvaluator(
+        args.users, args.episodes, args.workers, args.guides, args.demos_per_task
+    )
     try:
         means = evaluator.means(ranges, MODES)
     finally:
@@ -406,7 +455,9 @@ def predict_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
 def calibrate_people(args: argparse.Namespace, argv: Sequence[str] | None) -> int:
     """Fit the people's route and speed ranges, print the fit and the predictions, write them."""
     start = time.perf_counter()
-    evaluator = PeopleEvaluator(args.users, args.episodes, args.workers, args.guides)
+    evaluator = PeopleEvaluator(
+        args.users, args.episodes, args.workers, args.guides, args.demos_per_task
+    )
     try:
         x0 = np.log([PEOPLE_START[k] for k in PEOPLE_FITTED])
         simplex = np.vstack([x0, x0 + 0.4 * np.eye(len(x0))])
@@ -436,16 +487,18 @@ def calibrate_people(args: argparse.Namespace, argv: Sequence[str] | None) -> in
     command = " ".join(["scripts/calibrate_population.py",
                         *map(shlex.quote, sys.argv[1:] if argv is None else argv)])  # fmt: skip
     people = {
-        "ranges": {k: [round(v[0], 6), round(v[1], 6)] for k, v in ranges.items()},
+        "ranges": {k: [round(ranges[k][0], 6), round(ranges[k][1], 6)] for k in PEOPLE_FITTED},
         "calibration": {
             "command": command,
             "date": dt.datetime.now(dt.UTC).isoformat(timespec="seconds"),
             "paper": "Raiola et al., ISIC 2015, Fig. 4, unassisted column only",
             "task_mapping": dict(TASK_OF_SHELF),
-            "not_fitted": "arm_stiffness, arm_damping_ratio, reliance, delay, comfort_force, "
-            "strength, internal_model, signal_noise: drawn from their literature ranges; "
-            "cocontraction 1 and change_of_mind 0 (the paper's protocol)",
-            "guides": args.guides or "the shipped library",
+            "not_fitted": ", ".join(k for k in DRAW_RANGES if k not in PEOPLE_FITTED)
+            + ": agents.person.DRAW_RANGES (literature ranges; change_of_mind 0, the paper's "
+            "protocol)",
+            "guides": args.guides
+            or f"re-taught at every evaluation by demonstrators drawn from the candidate "
+            f"ranges, {args.demos_per_task} demos per task (agents.demonstrators; one world)",
             "fitted_centres": {k: round(v, 6) for k, v in centres.items()},
             "targets": {f"{s}/{m}": v for (s, m), v in TARGETS.items()},
             "fitted": {f"{s}/{m}": round(v, 4) for (s, m), v in fitted.items()},
@@ -484,16 +537,20 @@ def main(argv: Sequence[str] | None = None) -> int:
                     help="calibration users per style (scripted) or in all (people)")  # fmt: skip
     ap.add_argument("--workers", type=int, default=2, help="worker processes")
     ap.add_argument("--guides", default=None, metavar="FILE",
-                    help="with --kind people: the guide library of every env (default: the "
-                    "shipped one), e.g. guides learned from your own demos")  # fmt: skip
+                    help="with --kind people: one guide library for every evaluation, e.g. "
+                    "guides learned from your own demos (default: re-taught at every "
+                    "evaluation by demonstrators drawn from the candidate ranges)")  # fmt: skip
+    ap.add_argument("--demos-per-task", type=int, default=DEMOS_PER_TASK,
+                    help="with --kind people and no --guides: demos per task of each re-taught "
+                    f"world (default {DEMOS_PER_TASK}, as the shipped guides)")  # fmt: skip
     ap.add_argument("--out", type=Path, default=None,
                     help="file to write (default: the shipped assets/population.json, or with "
                     "--predict-only runs/calibration/population.json)")  # fmt: skip
     args = ap.parse_args(argv)
     if args.out is None:
         args.out = PREDICTIONS if args.predict_only else SHIPPED
-    if args.budget < 1 or args.episodes < 1 or args.users < 1 or args.workers < 1:
-        ap.error("--budget, --episodes, --users and --workers must be >= 1")
+    if min(args.budget, args.episodes, args.users, args.workers, args.demos_per_task) < 1:
+        ap.error("--budget, --episodes, --users, --workers and --demos-per-task must be >= 1")
     if args.guides is not None:
         if args.kind != "people":
             ap.error("--guides: only with --kind people")

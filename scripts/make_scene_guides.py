@@ -9,12 +9,9 @@ guides are learned from them by the project's learner (``pvf guides learn``: DTW
 alignment, GMM/EM, GMR). A scene's demos and guides are written as
 ``<out-dir>/<prefix>_demos.npz`` and ``<prefix>_guides.npz``, named as the files its env id
 reads in ``assets/``; use one with ``--env-kwarg guides=<out-dir>/<prefix>_guides.npz``.
-The shipped files are still the scripted teacher's. Since people feed forward the load's
-inertia they no longer overshoot, and every guide learned here ends within 1-2.2 cm of its
-goal; but with these guides in ``assets/`` a straight push and two of the four default users
-are captured on the cupboard's upper shelf in "multi" by the wide lower guide, and 17 tests
-of the suite fail (the people results page). ``--out-dir assets`` would rebuild the shipped
-files; then regenerate the results that depend on them (``scripts/results.py``).
+The shipped files are made by this script (``--out-dir assets``); after a change to the
+people or the demonstrators, rerun it and regenerate the results that depend on them
+(``scripts/results.py``).
 
 Scenes: ``cupboard`` (``pvf_gym/Cupboard-v0``), ``three_shelves`` (``CupboardThree-v0``),
 ``arm6_cupboard`` (``CupboardArm6-v0``), ``fork`` (``Fork-v0``); all four by default. Each

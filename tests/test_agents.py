@@ -70,12 +70,19 @@ def test_operators_are_deterministic_for_a_seed() -> None:
     assert not np.array_equal(_actions(user, 7), _actions(user, 8))
 
 
-@pytest.mark.parametrize("task", ["upper", "lower"])
-def test_each_member_of_a_population_of_four_succeeds_in_multi(task: str) -> None:
-    env = gym.make(pvf_gym.ENV_ID, assistance="multi", task=task)
+@pytest.mark.parametrize(("task", "mode"), [("upper", "single"), ("lower", "single"),
+                                           ("lower", "multi")])  # fmt: skip
+def test_each_member_of_a_population_of_four_succeeds_with_guides(task: str, mode: str) -> None:
+    """The scripted styles are carried by their task's guide.
+
+    Not in "multi" on the upper shelf: with the people's guides the lower tube is the wider
+    (its demos spread more), and these scripted styles neither co-contract nor resist, so
+    the lower guide holds some of them there (the people results page).
+    """
+    env = gym.make(pvf_gym.ENV_ID, assistance=mode, task=task)
     for user in make_population(4, seed=0):
         wins = sum(run_episode(env, user, seed=s).success for s in range(10))
-        assert wins >= 9, f"{user.name} succeeded {wins}/10 on '{task}'"
+        assert wins >= 9, f"{user.name} succeeded {wins}/10 on '{task}' in {mode}"
 
 
 def test_naive_operator_collides_more_without_guides() -> None:

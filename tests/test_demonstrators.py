@@ -54,3 +54,29 @@ def test_guides_learned_by_task_end_near_their_goals(demos, tmp_path) -> None:  
         assert np.linalg.norm(rail[-1] - env.unwrapped.task_goal(name)) < 0.06, name
     env.close()
     assert isinstance(GuideLibrary.load(tmp_path / "people.npz"), GuideLibrary)
+
+
+def test_the_demonstrators_are_drawn_from_the_ranges_given() -> None:
+    """A calibration that moves the users' ranges re-teaches the guides with them."""
+    narrow = {"route_bow": (0.11, 0.12), "speed": (0.5, 0.51)}
+    demos = record_demonstrations(per_task=1, seed=3, per_person=1, tasks=("upper",),
+                                  ranges=narrow)  # fmt: skip
+    shipped = record_demonstrations(per_task=1, seed=3, per_person=1, tasks=("upper",))
+    fast, usual = demos.trajectories[0], shipped.trajectories[0]
+    # about twice the shipped speed, slowed where the comfort force cannot move the load
+    # that fast (agents.person.affordable_plan): the route in fewer samples
+    assert len(fast) < 0.85 * len(usual)
+
+
+def test_task_guides_are_the_shipped_library_of_the_shipped_demos() -> None:
+    """``task_guides`` learns what ``pvf guides learn --by-task`` wrote into ``assets/``."""
+    from agents.demonstrators import task_guides
+    from pvf_gym.guides import load_demos
+    from pvf_gym.paths import asset_path
+
+    library = task_guides(load_demos(asset_path("cupboard_demos.npz")))
+    shipped = GuideLibrary.load(asset_path("cupboard_guides.npz"))
+    assert library.names == shipped.names == ["upper", "lower"]
+    for a, b in zip(library.gmms, shipped.gmms, strict=True):
+        np.testing.assert_allclose(a.means, b.means, rtol=0, atol=1e-9)
+        np.testing.assert_allclose(a.covariances, b.covariances, rtol=1e-7, atol=1e-15)

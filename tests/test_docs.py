@@ -60,7 +60,9 @@ def shell_lines(text: str) -> list[tuple[int, str]]:
         if fence is None:
             match = re.match(r"^(```+|~~~+)\s*\{?([\w-]*)\}?", stripped)
             if match:
-                fence = match.group(1) if match.group(2) in SHELL_LANGS else "skip:" + match.group(1)
+                fence = (
+                    match.group(1) if match.group(2) in SHELL_LANGS else "skip:" + match.group(1)
+                )
             continue
         if stripped.startswith(fence.removeprefix("skip:")) and not stripped.strip("`~"):
             fence = None
@@ -113,10 +115,21 @@ def test_every_pvf_command_in_the_docs_parses() -> None:
     commands = documented_commands()
     # The pages hold dozens of commands; finding few means the block parser broke.
     assert len(commands) >= 30, commands
-    assert {argv[0] for _, argv in commands} >= {"benchmark", "guides", "play", "compare",
-                                                 "sweep", "train", "stability", "operators"}
-    bad = [f"{where}: pvf {shlex.join(argv)}: {error}"
-           for where, argv in commands if (error := parse_error(argv)) is not None]
+    assert {argv[0] for _, argv in commands} >= {
+        "benchmark",
+        "guides",
+        "play",
+        "compare",
+        "sweep",
+        "train",
+        "stability",
+        "operators",
+    }
+    bad = [
+        f"{where}: pvf {shlex.join(argv)}: {error}"
+        for where, argv in commands
+        if (error := parse_error(argv)) is not None
+    ]
     assert not bad, "\n".join(bad)
 
 
@@ -157,8 +170,9 @@ def test_env_docstring_lists_every_kwarg_with_its_default() -> None:
         f"in the docstring only: {sorted(set(documented) - set(signature))}; "
         f"in the signature only: {sorted(set(signature) - set(documented))}"
     )
-    wrong = {n: (d, signature[n].default) for n, d in documented.items()
-             if d != signature[n].default}
+    wrong = {
+        n: (d, signature[n].default) for n, d in documented.items() if d != signature[n].default
+    }
     assert not wrong, f"docstring default vs signature default: {wrong}"
 
 
@@ -177,23 +191,54 @@ def test_site_builds_without_warnings(tmp_path: Path) -> None:
     pytest.importorskip("sphinx", reason="the docs extra is not installed")
     out = tmp_path / "html"
     done = subprocess.run(
-        [sys.executable, "-m", "sphinx", "-W", "--keep-going", "-q", "-b", "html",
-         "-d", str(tmp_path / "doctrees"), str(DOCS), str(out)],
-        cwd=ROOT, env=ENV, capture_output=True, text=True, timeout=900,
+        [
+            sys.executable,
+            "-m",
+            "sphinx",
+            "-W",
+            "--keep-going",
+            "-q",
+            "-b",
+            "html",
+            "-d",
+            str(tmp_path / "doctrees"),
+            str(DOCS),
+            str(out),
+        ],
+        cwd=ROOT,
+        env=ENV,
+        capture_output=True,
+        text=True,
+        timeout=900,
     )
     assert done.returncode == 0, done.stderr[-5000:]
     spec = (out / "environment.html").read_text(encoding="utf-8")
     for kwarg in inspect.signature(CupboardEnv).parameters:
         assert kwarg in spec, f"the environment page lacks {kwarg!r}"
     cli = (out / "cli.html").read_text(encoding="utf-8")
-    for command in ("benchmark", "compare", "demo", "demos record", "guides learn",
-                    "guides add", "guides import", "guides ends", "guides check", "operators eval",
-                    "play", "scene new", "stability", "sweep", "train"):
+    for command in (
+        "benchmark",
+        "compare",
+        "demo",
+        "demos record",
+        "guides learn",
+        "guides add",
+        "guides import",
+        "guides ends",
+        "guides check",
+        "operators eval",
+        "play",
+        "scene new",
+        "stability",
+        "sweep",
+        "train",
+    ):
         assert f"pvf {command}" in cli, command
     api = (out / "api" / "generated" / "pvf_gym.envs.html").read_text(encoding="utf-8")
     assert 'id="pvf_gym.envs.cupboard.CupboardEnv"' in api
     assert 'id="pvf_gym.benchmark.operator.Operator"' in (
-        out / "api" / "generated" / "pvf_gym.benchmark.html").read_text(encoding="utf-8")
+        out / "api" / "generated" / "pvf_gym.benchmark.html"
+    ).read_text(encoding="utf-8")
     # Offline: no page loads a script or a stylesheet from the network, the maths included.
     remote = re.compile(r"<(?:script|link)\b[^>]*\b(?:src|href)=[\"']?(?:https?:)?//", re.I)
     pages = sorted(out.rglob("*.html"))
@@ -218,13 +263,30 @@ def test_own_operator_tutorial_runs_and_the_guides_carry_it(tmp_path: Path) -> N
     out = _run([sys.executable, "my_operator.py"], TUTORIALS)
     rows = [line.split() for line in out.splitlines()[1:] if line.strip()]
     assert [(r[0], r[1]) for r in rows] == [
-        (m, t) for m in ("none", "single", "multi") for t in ("upper", "lower")]
-    guided = [r for r in rows if r[0] != "none"]
+        (m, t) for m in ("none", "single", "multi") for t in ("upper", "lower")
+    ]
+    guided = [r for r in rows if r[0] == "single" or (r[0] == "multi" and r[1] == "lower")]
     assert all(r[2] == "True" and r[5] == "0" for r in guided), out
+    # the page's word: in multi the wider lower guide holds a spring pulling for the top
+    held = next(r for r in rows if r[0] == "multi" and r[1] == "upper")
+    assert held[2] == "False" and float(held[4]) > 10.0, out
     # The page's benchmark command, with a smaller design.
-    _run([str(Path(sys.executable).with_name("pvf")), "benchmark", "--operators",
-          "spring=my_operator:make?stiffness=300", "--episodes", "1", "--workers", "1",
-          "--no-progress", "--out", str(tmp_path / "spring")], TUTORIALS)
+    _run(
+        [
+            str(Path(sys.executable).with_name("pvf")),
+            "benchmark",
+            "--operators",
+            "spring=my_operator:make?stiffness=300",
+            "--episodes",
+            "1",
+            "--workers",
+            "1",
+            "--no-progress",
+            "--out",
+            str(tmp_path / "spring"),
+        ],
+        TUTORIALS,
+    )
     with open(tmp_path / "spring" / "episodes.csv", newline="") as f:
         episodes = list(csv.DictReader(f))
     assert len(episodes) == 6
@@ -275,7 +337,9 @@ def test_own_task_tutorial_learns_the_task_and_benchmarks_it(tmp_path: Path) -> 
 
 
 def test_training_tutorial_trains_and_loads_the_model(tmp_path: Path) -> None:
-    out = _run([sys.executable, "train_operator.py", "--out", str(tmp_path),
-                "--timesteps", "1024"], TUTORIALS)
+    out = _run(
+        [sys.executable, "train_operator.py", "--out", str(tmp_path), "--timesteps", "1024"],
+        TUTORIALS,
+    )
     assert (tmp_path / "ppo_smoke" / "model.zip").is_file()
     assert "one episode in 'multi': success" in out

@@ -1,4 +1,10 @@
-"""A library that grows: shipped demos one at a time, a new path, thresholds, files, CLI."""
+"""A library that grows: demos one at a time, a new path, thresholds, files, CLI.
+
+The demos are the scripted teacher's (``agents.teacher``, the cupboard's former shipped
+demos, kept in ``tests/data``): their repeatability, 7-20 mm RMS between demos of a shelf,
+is what :data:`pvf_gym.guides.grow.REPEATABILITY` was measured on. The shipped demos now
+come from 20 people whose routes spread by several centimetres (a shelf's demos grow into
+about six guides each at the default repeatability)."""
 
 from __future__ import annotations
 
@@ -19,9 +25,13 @@ from pvf_gym.paths import asset_path
 FAST = {"n_components": 3, "fit_samples_per_demo": 50}
 
 
+TEACHER_DEMOS = Path(__file__).parent / "data" / "teacher_cupboard_demos.npz"
+
+
 @pytest.fixture(scope="module")
 def shipped() -> DemoSet:
-    return load_demos(asset_path("cupboard_demos.npz"))
+    """The teacher's 20 demos, 10 per shelf (see the module docstring)."""
+    return load_demos(TEACHER_DEMOS)
 
 
 @pytest.fixture(scope="module")
@@ -161,9 +171,10 @@ def test_batch_library_is_replayed_then_updated(shipped: DemoSet) -> None:
     assert rels["upper"] > 0.3 > 1e-6 > rels["lower"]
     grown, (report,) = grow_library([demo], batch, seed=1)
     assert report.action == "updated" and report.guide == "upper"
-    assert report.n_demos == 11 and report.k_rule.startswith("kept")
+    learned_from = len(batch.metadata["diagnostics"]["guides"][0]["demos"])  # 40 people's
+    assert report.n_demos == learned_from + 1 and report.k_rule.startswith("kept")
     upper = grown.training[0]
-    assert [d.replayed for d in upper] == [True] * 10 + [False]
+    assert [d.replayed for d in upper] == [True] * learned_from + [False]
     assert grown.gmms[0].n_components == batch.gmms[0].n_components
     assert grown.training[1] == ()
     assert grown.gmms[1].means.tobytes() == batch.gmms[1].means.tobytes()
@@ -171,7 +182,7 @@ def test_batch_library_is_replayed_then_updated(shipped: DemoSet) -> None:
     assert_same_library(grown, again)
     mu_old, _, _ = batch.evaluate(np.full(2, 0.5))
     mu_new, _, _ = grown.evaluate(np.full(2, 0.5))
-    assert np.linalg.norm(mu_old[0] - mu_new[0]) < 0.01  # one demo in 11 moves it little
+    assert np.linalg.norm(mu_old[0] - mu_new[0]) < 0.01  # one demo in 41 moves it little
 
 
 def test_input_errors(shipped: DemoSet) -> None:

@@ -191,3 +191,16 @@ def test_calibration_against_another_library_changes_only_the_errors(tmp_path: P
     bad = subprocess.run([*script, "--guides", str(tmp_path / "missing.npz")],
                          capture_output=True, text=True, timeout=120)  # fmt: skip
     assert bad.returncode == 2 and "--guides" in bad.stderr and "missing.npz" in bad.stderr
+
+
+def test_the_shipped_population_co_contracts_from_its_literature_range() -> None:
+    """Co-contraction is drawn from DRAW_RANGES (1-3), which the population file cannot shadow."""
+    from agents.person import DRAW_RANGES, POPULATION_FILE
+    from pvf_gym.paths import asset_path
+
+    lo, hi = DRAW_RANGES["cocontraction"]
+    assert (lo, hi) == (1.0, 3.0)
+    drawn = [p.params.cocontraction for p in make_people(20)]
+    assert all(lo <= c <= hi for c in drawn) and max(drawn) - min(drawn) > 1.0
+    shipped = json.loads(asset_path(POPULATION_FILE).read_text(encoding="utf-8"))
+    assert set(shipped["people"]["ranges"]) == {"speed", "route_scatter", "route_bow"}

@@ -100,3 +100,27 @@ def test_parameters_are_drawn_by_name() -> None:
         lo, hi = DRAW_RANGES[name]
         assert getattr(params, name) == param_stream(root, name).uniform(lo, hi)
     assert param_stream(root, "reliance").uniform() != param_stream(root, "speed").uniform()
+
+
+def test_co_contraction_frees_people_the_other_shelf_s_guide_holds() -> None:
+    """On the shipped cupboard's upper shelf in "multi", the first two default users (the
+    largest route bows) with their drawn co-contraction reach the goal more often than the
+    same people with none (c = 1), whom the wider lower guide holds."""
+    from dataclasses import replace
+
+    from agents.person import Person, make_people
+    from pvf_gym.benchmark import run_episode
+
+    env = gym.make(pvf_gym.ENV_ID, assistance="multi", task="upper")
+    SEEDS = np.random.default_rng(5).integers(2**31, size=20)  # noqa: N806
+    wins = {}
+    for label in ("drawn", "none"):
+        wins[label] = 0
+        for person in make_people(2):
+            if label == "none":
+                person = Person(replace(person.params, cocontraction=1.0), habit=person.habit,
+                                name=person.name)  # fmt: skip
+            person.bind(env)
+            wins[label] += sum(run_episode(env, person, seed=int(s)).success for s in SEEDS)
+    env.close()
+    assert wins["drawn"] > wins["none"], wins

@@ -124,7 +124,7 @@ def person(monkeypatch: pytest.MonkeyPatch) -> Person:
 
 def _play(out: Path, participant: str, *extra: str) -> int:
     return main(["play", "--participant", participant, "--tasks", "upper", "--modes",
-                 "none,multi", "--trials", "2", "--familiarisation", "1", "--countdown", "0",
+                 "none,single", "--trials", "2", "--familiarisation", "1", "--countdown", "0",
                  "--out", str(out), *extra])  # fmt: skip
 
 
@@ -144,17 +144,17 @@ def test_a_session_writes_the_benchmark_files_and_resumes(
     assert all(not h.running for h in person.handles)
     rows = _rows(out)
     assert sorted((r["user"], r["mode"], r["episode"]) for r in rows) == [
-        ("P01", m, e) for m in ("multi", "none") for e in ("0", "1")
+        ("P01", m, e) for m in ("none", "single") for e in ("0", "1")
     ]
-    multi = [r for r in rows if r["mode"] == "multi"]
-    assert all(r["success"] == "1" and float(r["effort_Ns"]) > 0.0 for r in multi)
+    single = [r for r in rows if r["mode"] == "single"]
+    assert all(r["success"] == "1" and float(r["effort_Ns"]) > 0.0 for r in single)
     design = json.loads((out / "design.json").read_text())
     assert design["kind"] == "study" and design["participants"]["P01"]["mode_order"]
-    trajectory = load_demos(out / "trajectories" / "P01" / "upper_multi_00.npz")
+    trajectory = load_demos(out / "trajectories" / "P01" / "upper_single_00.npz")
     assert trajectory.tasks == ["upper"] and trajectory.meta["participant"] == "P01"
     end = trajectory.trajectories[0][-1]
     assert np.linalg.norm(end - person.goal) < 0.03
-    with np.load(out / "trajectories" / "P01" / "upper_multi_00.npz") as data:
+    with np.load(out / "trajectories" / "P01" / "upper_single_00.npz") as data:
         forces = data["operator_forces"]
     assert forces.shape == (len(trajectory.trajectories[0]), 3) and forces.max() > 1.0
     for name in ("table.md", "summary.json", "stats.json", "figure.png"):
@@ -164,7 +164,7 @@ def test_a_session_writes_the_benchmark_files_and_resumes(
     assert len(_rows(out)) == 4 and "recorded=4 planned=4" in capsys.readouterr().out
     # A person's trials feed the guide tools: pvf guides add reads the trial files.
     lib = tmp_path / "people.npz"
-    files = sorted(str(f) for f in (out / "trajectories" / "P01").glob("*_multi_*.npz"))
+    files = sorted(str(f) for f in (out / "trajectories" / "P01").glob("*_single_*.npz"))
     assert main(["guides", "add", *files, "--library", str(lib)]) == 0
     assert lib.is_file()
 

@@ -182,12 +182,15 @@ def test_calibration_script_runs_on_a_tiny_budget(tmp_path: Path) -> None:
     assert len(draw_population(2, 0, spec)) == 2
     # The people's calibration adds its section and keeps the scripted one.
     proc = subprocess.run(
-        [*cmd, "--kind", "people", "--out", str(out)],
+        [*cmd, "--kind", "people", "--demos-per-task", "1", "--out", str(out)],
         capture_output=True, text=True, timeout=120, check=True,
     )  # fmt: skip
     assert "predicted" in proc.stdout and "cells missing" in proc.stdout
     people = json.loads(out.read_text())["people"]
     assert people["calibration"]["evaluations"] == 2
+    assert "re-taught at every evaluation" in people["calibration"]["guides"]
+    # only the fitted ranges: every other one has one owner, agents.person.DRAW_RANGES
+    assert set(people["ranges"]) == {"speed", "route_scatter", "route_bow"}
     assert {(r["mode"], r["measure"]) for r in people["predictions"]} == {
         (m, k) for m in ("none", "single", "multi") for k in ("time_s", "tracking_error_cm")
     }

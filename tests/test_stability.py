@@ -41,8 +41,23 @@ def spline_surface() -> st.GuideSurface:
 
 
 @pytest.fixture(scope="module")
-def junction_region() -> tuple[float, float, float, float]:
-    """Starts around the shared beginning of the shipped (learned) guides, u < 15 cm.
+def uneven_guides(tmp_path_factory: pytest.TempPathFactory) -> str:
+    """Guides learned from the scripted teacher's demos (``tests/data``), whose tubes are uneven.
+
+    Near their shared start the weights switch fast and H rises without the tank in a few of
+    50 trials, which these checks need; on the shipped (people's) guides it rose in none.
+    """
+    from pvf_gym.guides import load_demos
+    from pvf_gym.guides.learn import learn_library
+
+    demos = load_demos(Path(__file__).parent / "data" / "teacher_cupboard_demos.npz")
+    library, _ = learn_library(demos.trajectories, seed=0, tasks=list(demos.tasks or []))
+    return str(library.save(tmp_path_factory.mktemp("teacher") / "teacher_guides.npz"))
+
+
+@pytest.fixture(scope="module")
+def junction_region(uneven_guides: str) -> tuple[float, float, float, float]:
+    """Starts around the shared beginning of the uneven guides, u < 15 cm.
 
     There the two tubes overlap with uneven covariances and the weights switch fast:
     in the 1000-trial run every rise of H started within this band or near it.
@@ -51,7 +66,8 @@ def junction_region() -> tuple[float, float, float, float]:
 
     import pvf_gym
 
-    u0, _, z0, z1 = st.guide_surface(gym.make(pvf_gym.ENV_ID).unwrapped.rails).bounds
+    rails = gym.make(pvf_gym.ENV_ID, guides=uneven_guides).unwrapped.rails
+    u0, _, z0, z1 = st.guide_surface(rails).bounds
     return (u0 - 0.08, u0 + 0.15, z0 - 0.08, z1 + 0.08)
 
 
@@ -65,21 +81,25 @@ def frozen_motion(spline_surface: st.GuideSurface) -> list[dict]:
     return st.run_trials(st.make_specs(50, 123, cfg), workers=2)
 
 
-def _junction(region: tuple[float, float, float, float], tank: bool) -> list[dict]:
-    cfg = st.TrialConfig(seconds=2.0, energy_tank=tank, region=region)
+def _junction(region: tuple[float, float, float, float], guides: str, tank: bool) -> list[dict]:
+    cfg = st.TrialConfig(seconds=2.0, energy_tank=tank, region=region, guides=guides)
     return st.run_trials(st.make_specs(50, 123, cfg), workers=2)
 
 
 @pytest.fixture(scope="module")
-def moving_motion(junction_region: tuple[float, float, float, float]) -> list[dict]:
+def moving_motion(
+    junction_region: tuple[float, float, float, float], uneven_guides: str
+) -> list[dict]:
     """50 seeded 2 s trials with moving mechanisms (Section V.C) near the guides' junction."""
-    return _junction(junction_region, tank=False)
+    return _junction(junction_region, uneven_guides, tank=False)
 
 
 @pytest.fixture(scope="module")
-def moving_tank_motion(junction_region: tuple[float, float, float, float]) -> list[dict]:
+def moving_tank_motion(
+    junction_region: tuple[float, float, float, float], uneven_guides: str
+) -> list[dict]:
     """The same 50 starts with ``energy_tank=True``."""
-    return _junction(junction_region, tank=True)
+    return _junction(junction_region, uneven_guides, tank=True)
 
 
 def _rising(trials: list[dict], storage: str = "full") -> list[int]:

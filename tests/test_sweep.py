@@ -12,10 +12,11 @@ import pytest
 from pvf_gym.benchmark.sweep import grid_points, parameter_summaries, point_folder
 from pvf_gym.cli import main
 
-# The scripted population: its user0 follows the guide, so stiffer guides must hold it closer.
-# (The default population's user0 changes their mind in its upper-shelf episode: a stiffer
-# guide then holds them longer on the first guide, and the mean error rises with k.)
-COMMON = ["--operators", "scripted", "--users", "1", "--episodes", "1", "--modes", "none,multi",
+# The default population's user0 (the paper's protocol: no change of mind) reaches both
+# shelves in multi, so stiffer guides must hold the wrist closer. (The scripted population's
+# user0 neither co-contracts nor resists: with the people's guides the wider lower one holds
+# it on the way up, the longer the stiffer it is.)
+COMMON = ["--operators", "population", "--users", "1", "--episodes", "1", "--modes", "none,multi",
           "--workers", "1", "--no-progress"]  # fmt: skip
 SWEEP = ["sweep", "--param", "k=300,1500", "--param", "energy_tank=false,true", *COMMON]
 
