@@ -6,12 +6,12 @@
 The same people (the shipped population, ``--seed``), the same episode seeds, on
 ``--env-id`` (any registered scene; ``--guides`` replaces its library, e.g. the people's
 own from ``scripts/make_scene_guides.py``) in "single" and "multi", once as drawn and once
-with each mechanism of how a person may meet a pull switched on:
+with each mechanism of how a person may meet a pull fixed:
 
-* ``as drawn``: the shipped people (no co-contraction: ``cocontraction`` 1);
-* ``co-contraction 2.5``: the arm's stiffness along a pull away from the person's way
-  rises to 2.5 × K_h, the middle of the 2-3 that selective co-contraction reaches (Burdet
-  et al., Nature 2001), up to the person's ``strength``;
+* ``as drawn``: the shipped people (``cocontraction`` drawn from 1-3);
+* ``co-contraction 2.5``: everyone's stiffness along a pull away from their way rises to
+  2.5 × K_h, within the 2-3 that selective co-contraction reaches (Burdet et al., Nature
+  2001), up to the person's ``strength``;
 * ``co-contraction 2.5, comfort force only``: also ``strength = comfort_force``.
 
 It prints, per variant, mode and shelf: success, mean time and error, the time another

@@ -202,7 +202,9 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
       controller compensates g(q) only and is passive (rotational spring, self-motion and
       wrist dampers, optional energy tank); `info` gained `energy`, `tank_energy` and
       `guide_weights`; the mode became a reset option (`assistance`); assistance methods as
-      plug-ins (`assistance_method`, `assistance_params`, default `"paper"`).
+      plug-ins (`assistance_method`, `assistance_params`, default `"paper"`); the default
+      guides are learned from demonstrations by people of the person model (one world, as
+      in the paper), no longer from a scripted teacher.
     """
 
     metadata = {"render_modes": list(RENDER_MODES), "render_fps": 50}
