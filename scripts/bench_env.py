@@ -109,7 +109,7 @@ def around_kernel_microseconds(repeats: int, steps: int = 2000) -> tuple[float, 
         kernel_s = step_s = 0.0
         for _ in range(steps):
             start = time.perf_counter()
-            core._kernel(core._batch, 0, 1, env.frame_skip, core.buffers)
+            core._kernel(core._batch, 0, 1, env.frame_skip, core.rows, core.observations)
             kernel_s += time.perf_counter() - start
             start = time.perf_counter()
             env.step(action)

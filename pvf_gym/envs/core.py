@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple, Protocol
 
@@ -41,6 +41,7 @@ from numpy.typing import NDArray
 
 from pvf_gym.control.interface import E_LYAPUNOV, E_STORAGE, E_TANK, G_P, G_PHASE, G_W, V_SATURATED
 from pvf_gym.conventions import OBS_SIZE
+from pvf_gym.envs.lazy_info import Getter, LazyInfo
 from pvf_gym.envs.observe import (
     O_GOAL_DIST,
     O_SUCCESS,
@@ -54,18 +55,51 @@ from pvf_gym.envs.threads import ThreadChooser
 from pvf_gym.jit import bound_entry_point
 from pvf_gym.scene.mujoco_log import WarningCatcher
 
-# Columns of StepBuffers.scalars, per copy.
+# Columns of the ``scalars`` group of a copy's row (see the layout below).
 S_TRACKING, S_TO_GO, S_SUCCESS, S_GOAL_DIST, S_LYAPUNOV, S_ENERGY, S_TANK, S_SATURATED = range(8)
 N_SCALARS = 8
 
-# Columns of StepBuffers.rewards, per copy: the four documented terms and their sum.
+# Columns of the ``rewards`` group: the four documented terms and their sum.
 R_PROGRESS, R_SUCCESS, R_COLLISION, R_EFFORT, R_TOTAL = range(5)
 N_REWARDS = 5
 REWARD_KEYS = ("reward_progress", "reward_success", "reward_collision", "reward_effort")
 
-# StepBuffers.weights: the reward weights and the force scale, shared by every copy.
+# Columns of the ``weights`` group: the reward weights and the force scale (equal in every row).
 W_PROGRESS, W_SUCCESS, W_COLLISION, W_CONTACT, W_EFFORT, W_MAX_FORCE = range(6)
 N_WEIGHTS = 6
+
+# The layout of StepCore.rows: one float64 row per copy holds every per-copy value a step
+# reads or writes (counts and flags as exact small floats), so the compiled step unboxes one
+# array instead of one per value (a numba call pays about 0.13 µs per array argument). The
+# first column of each group; the guides' three groups (probabilities, applied weights,
+# phases, n_guides columns each) follow C_GUIDES.
+C_ACTION = 0  # (3) the raw action, written by the env before the step
+C_ACTIVE = 3  # 1 to step the copy
+C_FORCE = 4  # (3) the clipped action in newtons
+C_EFFORT = 7  # ‖clipped action‖²
+C_EVENTS = 8  # new collision events of the step
+C_COLLIDED = 9  # any contact during the step
+C_WARNINGS = 10  # MuJoCo's warning count after the step
+C_PREV_WARNINGS = 11  # ... before it (carried across steps)
+C_ERROR = 12  # a physics error in the step
+C_SUCCESS = 13
+C_TO_GO = 14  # path still to go at the last step, m (carried across steps)
+C_N_COLLISIONS = 15  # collision events since reset
+C_EE = 16  # (3) wrist position
+C_OBJ = 19  # (3) object position
+C_ASSIST = 22  # (3) assistance force
+C_GOAL = 25  # (3) the episode's goal
+C_SCALARS = 28  # (N_SCALARS) the S_* columns
+C_REWARDS = C_SCALARS + N_SCALARS  # (N_REWARDS) the R_* columns
+C_WEIGHTS = C_REWARDS + N_REWARDS  # (N_WEIGHTS) the W_* columns
+C_GUIDES = C_WEIGHTS + N_WEIGHTS
+
+
+def row_width(n_guides: int) -> int:
+    """Columns of a copy's row for an env with ``n_guides`` guides."""
+    return C_GUIDES + 3 * n_guides
+
+
 
 
 class RewardWeights(NamedTuple):
@@ -122,193 +156,240 @@ class Simulated(Protocol):
         ...
 
 
-class StepBuffers(NamedTuple):
-    """Every per-copy value a step reads or writes, one row per copy (see the ``*_`` columns).
-
-    Inputs: ``actions`` (n, 3) the raw actions, ``active`` (n,) uint8 which copies to step,
-    ``weights`` (6,). Episode state carried across steps: ``prev_warnings``, ``to_go`` (path
-    still to go at the last step, m), ``n_collisions``, ``last_obs`` (the last good
-    observation). Outputs of the step: everything else.
-    """
-
-    actions: NDArray[np.float64]
-    active: NDArray[np.uint8]
-    weights: NDArray[np.float64]
-    force: NDArray[np.float64]
-    effort: NDArray[np.float64]
-    events: NDArray[np.int64]
-    collided: NDArray[np.bool_]
-    warnings: NDArray[np.int64]
-    prev_warnings: NDArray[np.int64]
-    error: NDArray[np.bool_]
-    success: NDArray[np.bool_]
-    to_go: NDArray[np.float64]
-    n_collisions: NDArray[np.int64]
-    obs: NDArray[np.float32]
-    last_obs: NDArray[np.float32]
-    ee: NDArray[np.float64]
-    obj: NDArray[np.float64]
-    assist: NDArray[np.float64]
-    probs: NDArray[np.float64]
-    applied: NDArray[np.float64]
-    phases: NDArray[np.float64]
-    scalars: NDArray[np.float64]
-    rewards: NDArray[np.float64]
-
-
-def new_buffers(n: int, n_guides: int, weights: RewardWeights) -> StepBuffers:
-    """Zeroed buffers for ``n`` copies of an env with ``n_guides`` guides."""
-    return StepBuffers(
-        np.zeros((n, 3)), np.ones(n, np.uint8), np.array(weights, dtype=np.float64),
-        np.zeros((n, 3)), np.zeros(n), np.zeros(n, np.int64), np.zeros(n, np.bool_), np.zeros(n, np.int64),
-        np.zeros(n, np.int64), np.zeros(n, np.bool_), np.zeros(n, np.bool_), np.zeros(n),
-        np.zeros(n, np.int64), np.zeros((n, OBS_SIZE), np.float32),
-        np.zeros((n, OBS_SIZE), np.float32), np.zeros((n, 3)), np.zeros((n, 3)),
-        np.zeros((n, 3)), np.zeros((n, n_guides)), np.zeros((n, n_guides)),
-        np.zeros((n, n_guides)), np.zeros((n, N_SCALARS)), np.zeros((n, N_REWARDS)),
-    )  # fmt: skip
+@njit(cache=True, nogil=True, error_model="numpy", inline="always")
+def clip_action(i: int, rows: NDArray[np.float64]) -> None:
+    """Clip copy i's action to [-1, 1], scale it to newtons into its force, ‖a‖² into effort."""
+    a0 = min(max(rows[i, C_ACTION], -1.0), 1.0)
+    a1 = min(max(rows[i, C_ACTION + 1], -1.0), 1.0)
+    a2 = min(max(rows[i, C_ACTION + 2], -1.0), 1.0)
+    f = rows[i, C_WEIGHTS + W_MAX_FORCE]
+    rows[i, C_FORCE] = a0 * f
+    rows[i, C_FORCE + 1] = a1 * f
+    rows[i, C_FORCE + 2] = a2 * f
+    rows[i, C_EFFORT] = a0 * a0 + a1 * a1 + a2 * a2
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def clip_action(i: int, b: StepBuffers) -> None:
-    """Clip copy i's action to [-1, 1], scale it to newtons into ``force``, ‖a‖² into ``effort``."""
-    a0 = min(max(b.actions[i, 0], -1.0), 1.0)
-    a1 = min(max(b.actions[i, 1], -1.0), 1.0)
-    a2 = min(max(b.actions[i, 2], -1.0), 1.0)
-    f = b.weights[W_MAX_FORCE]
-    b.force[i, 0] = a0 * f
-    b.force[i, 1] = a1 * f
-    b.force[i, 2] = a2 * f
-    b.effort[i] = a0 * a0 + a1 * a1 + a2 * a2
-
-
-@njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def observe_row(i: int, item: BatchItem, b: StepBuffers) -> None:
+def observe_row(
+    i: int, item: BatchItem, rows: NDArray[np.float64], obs: NDArray[np.float32]
+) -> None:
     """Observe copy i's current state into its rows: observation, positions, guides, scalars."""
     a = item.observe_args
     observe(a)
     out = item.outputs
     x, o, ob, m = a.x, a.obj, a.obs, a.out
     for r in range(ob.shape[0]):
-        b.obs[i, r] = ob[r]
+        obs[0, i, r] = ob[r]
     for r in range(3):
-        b.ee[i, r] = x[r]
-        b.obj[i, r] = o[r]
-        b.assist[i, r] = out.vector[r]
-    for g in range(out.guide.shape[0]):
-        b.probs[i, g] = out.guide[g, G_P]
-        b.applied[i, g] = out.guide[g, G_W]
-        b.phases[i, g] = out.guide[g, G_PHASE]
-    s = b.scalars
-    s[i, S_TRACKING] = m[O_TRACKING]
-    s[i, S_TO_GO] = m[O_TO_GO]
-    s[i, S_SUCCESS] = m[O_SUCCESS]
-    s[i, S_GOAL_DIST] = m[O_GOAL_DIST]
-    s[i, S_LYAPUNOV] = out.energy[E_LYAPUNOV]
-    s[i, S_ENERGY] = out.energy[E_STORAGE]
-    s[i, S_TANK] = out.energy[E_TANK]
-    s[i, S_SATURATED] = out.vector[V_SATURATED]
+        rows[i, C_EE + r] = x[r]
+        rows[i, C_OBJ + r] = o[r]
+        rows[i, C_ASSIST + r] = out.vector[r]
+    n_guides = out.guide.shape[0]
+    for g in range(n_guides):
+        rows[i, C_GUIDES + g] = out.guide[g, G_P]
+        rows[i, C_GUIDES + n_guides + g] = out.guide[g, G_W]
+        rows[i, C_GUIDES + 2 * n_guides + g] = out.guide[g, G_PHASE]
+    rows[i, C_SCALARS + S_TRACKING] = m[O_TRACKING]
+    rows[i, C_SCALARS + S_TO_GO] = m[O_TO_GO]
+    rows[i, C_SCALARS + S_SUCCESS] = m[O_SUCCESS]
+    rows[i, C_SCALARS + S_GOAL_DIST] = m[O_GOAL_DIST]
+    rows[i, C_SCALARS + S_LYAPUNOV] = out.energy[E_LYAPUNOV]
+    rows[i, C_SCALARS + S_ENERGY] = out.energy[E_STORAGE]
+    rows[i, C_SCALARS + S_TANK] = out.energy[E_TANK]
+    rows[i, C_SCALARS + S_SATURATED] = out.vector[V_SATURATED]
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
-def finish_row(i: int, error: bool, b: StepBuffers) -> None:
+def finish_row(i: int, error: bool, rows: NDArray[np.float64]) -> None:
     """Progress, success and the reward terms of copy i (the env's Rewards section).
 
     Progress is the decrease of the path still to go (``S_TO_GO + S_TRACKING``), zero on a
     physics error (the copy restarted from home); success needs no physics error.
     """
-    s, w, rw = b.scalars, b.weights, b.rewards
-    remaining = s[i, S_TO_GO] + s[i, S_TRACKING]
-    progress = 0.0 if error else b.to_go[i] - remaining
-    b.to_go[i] = remaining
-    success = (not error) and s[i, S_SUCCESS] != 0.0
-    b.success[i] = success
-    rw[i, R_PROGRESS] = w[W_PROGRESS] * progress
-    rw[i, R_SUCCESS] = w[W_SUCCESS] if success else 0.0
-    rw[i, R_COLLISION] = -w[W_COLLISION] * b.events[i] - (w[W_CONTACT] if b.collided[i] else 0.0)
-    rw[i, R_EFFORT] = -w[W_EFFORT] * b.effort[i]
-    rw[i, R_TOTAL] = 0.0 + rw[i, R_PROGRESS] + rw[i, R_SUCCESS] + rw[i, R_COLLISION] + rw[i, R_EFFORT]
+    s, w, rw = C_SCALARS, C_WEIGHTS, C_REWARDS
+    remaining = rows[i, s + S_TO_GO] + rows[i, s + S_TRACKING]
+    progress = 0.0 if error else rows[i, C_TO_GO] - remaining
+    rows[i, C_TO_GO] = remaining
+    success = (not error) and rows[i, s + S_SUCCESS] != 0.0
+    rows[i, C_SUCCESS] = 1.0 if success else 0.0
+    p = rows[i, w + W_PROGRESS] * progress
+    b = rows[i, w + W_SUCCESS] if success else 0.0
+    c = -rows[i, w + W_COLLISION] * rows[i, C_EVENTS] - (
+        rows[i, w + W_CONTACT] if rows[i, C_COLLIDED] != 0.0 else 0.0
+    )
+    e = -rows[i, w + W_EFFORT] * rows[i, C_EFFORT]
+    rows[i, rw + R_PROGRESS] = p
+    rows[i, rw + R_SUCCESS] = b
+    rows[i, rw + R_COLLISION] = c
+    rows[i, rw + R_EFFORT] = e
+    rows[i, rw + R_TOTAL] = 0.0 + p + b + c + e
 
 
 @njit(cache=True, nogil=True, error_model="numpy", inline="always")
 def after_physics(
-    i: int, item: BatchItem, new: int, touched: bool, total: int, b: StepBuffers
+    i: int,
+    item: BatchItem,
+    new: int,
+    touched: bool,
+    total: int,
+    rows: NDArray[np.float64],
+    obs: NDArray[np.float32],
 ) -> None:
     """Everything of copy i's step after its physics: observe, detect an error, reward."""
-    observe_row(i, item, b)
-    b.events[i] = new
-    b.collided[i] = touched
-    b.warnings[i] = total
+    observe_row(i, item, rows, obs)
+    rows[i, C_EVENTS] = new
+    rows[i, C_COLLIDED] = 1.0 if touched else 0.0
+    rows[i, C_WARNINGS] = total
     # MuJoCo checks every state; a bad one raises a warning counter (and MuJoCo resets the
     # data), so a rise in the counters is the physics error.
-    error = total > b.prev_warnings[i]
-    b.prev_warnings[i] = total
-    b.error[i] = error
-    b.n_collisions[i] += new
+    error = total > rows[i, C_PREV_WARNINGS]
+    rows[i, C_PREV_WARNINGS] = total
+    rows[i, C_ERROR] = 1.0 if error else 0.0
+    rows[i, C_N_COLLISIONS] += new
     if not error:
-        for r in range(b.obs.shape[1]):
-            b.last_obs[i, r] = b.obs[i, r]
-    finish_row(i, error, b)
+        for r in range(obs.shape[2]):
+            obs[1, i, r] = obs[0, i, r]
+    finish_row(i, error, rows)
 
 
 @njit(cache=True, nogil=True, error_model="numpy")
-def step_batch(items: Any, lo: int, hi: int, n_steps: int, b: StepBuffers) -> int:
+def step_batch(
+    items: Any, lo: int, hi: int, n_steps: int, rows: NDArray[np.float64], obs: NDArray[np.float32]
+) -> int:
     """Step the active copies ``lo`` to ``hi - 1`` for ``n_steps`` physics steps each.
 
-    Returns how many of them hit a physics error, so the caller's common path (none did)
-    costs no array operation.
+    ``rows`` is :attr:`StepCore.rows`, ``obs`` :attr:`StepCore.observations`. Returns how
+    many of the copies hit a physics error, so the caller's common path (none did) costs no
+    array operation.
     """
     errors = 0
     for i in range(lo, hi):
-        if not b.active[i]:
+        if rows[i, C_ACTIVE] == 0.0:
             continue
         item = items[i]
         loop = item.loop
-        clip_action(i, b)
+        clip_action(i, rows)
         for r in range(3):
-            loop.io.force[r] = b.force[i, r]
+            loop.io.force[r] = rows[i, C_FORCE + r]
         new, touched, total = simulate_compiled(n_steps, loop)
-        after_physics(i, item, new, touched, total, b)
-        if b.error[i]:
+        after_physics(i, item, new, touched, total, rows, obs)
+        if rows[i, C_ERROR] != 0.0:
             errors += 1
     return errors
 
 
 @njit(cache=True, error_model="numpy")
-def begin_row(i: int, item: BatchItem, contact: bool, warnings: int, b: StepBuffers) -> None:
+def begin_row(
+    i: int,
+    item: BatchItem,
+    contact: bool,
+    warnings: int,
+    rows: NDArray[np.float64],
+    obs: NDArray[np.float32],
+) -> None:
     """Start copy i's episode counters on its reset state (no step, no reward)."""
-    observe_row(i, item, b)
+    observe_row(i, item, rows, obs)
     for r in range(3):
-        b.force[i, r] = 0.0
-    b.effort[i] = 0.0
-    b.events[i] = 0
-    b.collided[i] = contact
-    b.warnings[i] = warnings
-    b.prev_warnings[i] = warnings
-    b.error[i] = False
-    b.success[i] = False
-    b.n_collisions[i] = 0
-    b.to_go[i] = b.scalars[i, S_TO_GO] + b.scalars[i, S_TRACKING]
-    for r in range(b.obs.shape[1]):
-        b.last_obs[i, r] = b.obs[i, r]
-    for r in range(b.rewards.shape[1]):
-        b.rewards[i, r] = 0.0
+        rows[i, C_FORCE + r] = 0.0
+    rows[i, C_EFFORT] = 0.0
+    rows[i, C_EVENTS] = 0.0
+    rows[i, C_COLLIDED] = 1.0 if contact else 0.0
+    rows[i, C_WARNINGS] = warnings
+    rows[i, C_PREV_WARNINGS] = warnings
+    rows[i, C_ERROR] = 0.0
+    rows[i, C_SUCCESS] = 0.0
+    rows[i, C_N_COLLISIONS] = 0.0
+    rows[i, C_TO_GO] = rows[i, C_SCALARS + S_TO_GO] + rows[i, C_SCALARS + S_TRACKING]
+    for r in range(obs.shape[2]):
+        obs[1, i, r] = obs[0, i, r]
+    for r in range(N_REWARDS):
+        rows[i, C_REWARDS + r] = 0.0
 
 
 @njit(cache=True, error_model="numpy")
-def recover_row(i: int, item: BatchItem, warnings: int, b: StepBuffers) -> None:
+def recover_row(
+    i: int, item: BatchItem, warnings: int, rows: NDArray[np.float64], obs: NDArray[np.float32]
+) -> None:
     """Copy i restarted from home after a physics error: report the restarted state.
 
     The observation returned for the step is the last good one; the info, the restarted
     state's; the new state becomes the last good observation; no progress, no success.
     """
-    reported = b.last_obs[i].copy()
-    observe_row(i, item, b)
-    b.prev_warnings[i] = warnings
-    for r in range(b.obs.shape[1]):
-        b.last_obs[i, r] = b.obs[i, r]
-        b.obs[i, r] = reported[r]
-    finish_row(i, True, b)
+    reported = obs[1, i].copy()
+    observe_row(i, item, rows, obs)
+    rows[i, C_PREV_WARNINGS] = warnings
+    for r in range(obs.shape[2]):
+        obs[1, i, r] = obs[0, i, r]
+        obs[0, i, r] = reported[r]
+    finish_row(i, True, rows)
+
+
+def _columns(n_guides: int) -> dict[str, tuple[str, int, int]]:
+    """Each info key's kind and columns of a row (``"task"`` and ``"warning"`` are not in it).
+
+    Kinds: ``"vector"`` an array of the columns ``[a, b)``, ``"float"``, ``"flag"`` (bool)
+    and ``"count"`` (int) the value of column ``a``.
+    """
+    g, s, r = n_guides, C_SCALARS, C_REWARDS
+    vector = lambda a, n: ("vector", a, a + n)  # noqa: E731
+    one = lambda kind, a: (kind, a, a + 1)  # noqa: E731
+    return {
+        "ee_position": vector(C_EE, 3), "goal_position": vector(C_GOAL, 3), "task": ("task", 0, 0),
+        "tracking_error": one("float", s + S_TRACKING), "collision": one("flag", C_COLLIDED),
+        "n_collisions": one("count", C_N_COLLISIONS),
+        "guide_probabilities": vector(C_GUIDES, g), "guide_weights": vector(C_GUIDES + g, g),
+        "guide_phases": vector(C_GUIDES + 2 * g, g), "operator_force": vector(C_FORCE, 3),
+        "assistance_force": vector(C_ASSIST, 3), "success": one("flag", C_SUCCESS),
+        "lyapunov": one("float", s + S_LYAPUNOV), "energy": one("float", s + S_ENERGY),
+        "tank_energy": one("float", s + S_TANK), "physics_error": one("flag", C_ERROR),
+        "physics_warning": ("warning", 0, 0), "object_position": vector(C_OBJ, 3),
+        "distance_to_goal": one("float", s + S_GOAL_DIST),
+        "torque_saturated": one("flag", s + S_SATURATED),
+        **{key: one("float", r + c) for c, key in enumerate(REWARD_KEYS)},
+    }  # fmt: skip
+
+
+INFO_KEYS = tuple(_columns(1))
+"""The keys of ``info``, in the order the single and the vector env give them."""
+
+
+def copy_getters(n_guides: int) -> dict[str, Getter]:
+    """One copy's info, key by key, from its snapshot ``(row, task, warning text)``.
+
+    Python floats, bools and ints, and a fresh float64 array per vector, as Gymnasium's
+    MuJoCo envs give them.
+    """
+    kinds: dict[str, Callable[[int, int], Getter]] = {
+        "vector": lambda a, b: lambda snap: snap[0][a:b].copy(),
+        "float": lambda a, b: lambda snap: snap[0][a].item(),
+        "flag": lambda a, b: lambda snap: snap[0][a].item() != 0.0,
+        "count": lambda a, b: lambda snap: int(snap[0][a]),
+        "task": lambda a, b: lambda snap: snap[1],
+        "warning": lambda a, b: lambda snap: snap[2],
+    }
+    return {key: kinds[kind](a, b) for key, (kind, a, b) in _columns(n_guides).items()}
+
+
+def batch_getters(n_guides: int) -> dict[str, Getter]:
+    """Every copy's info, key by key, from the snapshot ``(rows, tasks, warning texts, mask)``.
+
+    One contiguous array per key over the copies (Gymnasium's vector format): float64 for
+    vectors and floats, bool for flags, int64 for counts, object for the two strings.
+    """
+    kinds: dict[str, Callable[[int, int], Getter]] = {
+        "vector": lambda a, b: lambda snap: snap[0][:, a:b].copy(),
+        "float": lambda a, b: lambda snap: snap[0][:, a].copy(),
+        "flag": lambda a, b: lambda snap: snap[0][:, a] != 0.0,
+        "count": lambda a, b: lambda snap: snap[0][:, a].astype(np.int64),
+        "task": lambda a, b: lambda snap: snap[1],
+        "warning": lambda a, b: lambda snap: snap[2],
+    }
+    return {key: kinds[kind](a, b) for key, (kind, a, b) in _columns(n_guides).items()}
+
+
+def _mask(snap: tuple[Any, ...]) -> Any:
+    """A ``_key`` entry of the vector info: the step's mask."""
+    return snap[3]
 
 
 _NO_ERRORS = np.zeros(0, np.intp)
@@ -321,12 +402,17 @@ def _slices(n: int, k: int) -> list[tuple[int, int]]:
 
 
 class StepCore:
-    """The step of ``len(copies)`` copies through one set of buffers (module docstring).
+    """The step of ``len(copies)`` copies through one row per copy (module docstring).
 
     ``copies`` meet :class:`Simulated` and share their kwargs (tasks, guides, reward
     weights). ``num_threads`` threads step contiguous slices of the compiled copies; None
     lets a :class:`~pvf_gym.envs.threads.ThreadChooser` pick between one thread and one per
     core (at most one per copy) by timing the steps.
+
+    The state of a step is two arrays: :attr:`rows` (n, :func:`row_width`) float64, the
+    ``C_*`` columns, and :attr:`observations` (2, n, OBS_SIZE) float32, the observation of
+    the last step and the last good one. ``actions``, ``obs`` and ``rewards`` are views of
+    them.
     """
 
     def __init__(
@@ -341,17 +427,22 @@ class StepCore:
         n = len(self.copies)
         self.n = n
         self.weights = weights
-        self.buffers = new_buffers(n, n_guides, weights)
+        self.n_guides = int(n_guides)
+        self.rows = np.zeros((n, row_width(self.n_guides)))
+        self.rows[:, C_ACTIVE] = 1.0
+        self.rows[:, C_WEIGHTS : C_WEIGHTS + N_WEIGHTS] = np.array(weights, dtype=np.float64)
+        self.observations = np.zeros((2, n, OBS_SIZE), np.float32)
+        self.actions = self.rows[:, C_ACTION : C_ACTION + 3]
+        self.obs = self.observations[0]
+        self.rewards = self.rows[:, C_REWARDS : C_REWARDS + N_REWARDS]
         self.task = np.full(n, tasks[0], dtype=object)
-        self.goal = np.zeros((n, 3))
         self.warning_texts = np.full(n, "", dtype=object)
-        b = self.buffers
-        # Each copy's rows of the info buffers as views, made once: info(i) copies them.
-        self._rows = [
-            (b.ee[i], self.goal[i], b.probs[i], b.applied[i], b.phases[i], b.force[i],
-             b.assist[i], b.obj[i], b.scalars[i], b.rewards[i])
-            for i in range(n)
-        ]  # fmt: skip
+        self._copy_getters = copy_getters(self.n_guides)
+        self._batch_getters = batch_getters(self.n_guides)
+        self._masked_getters = {
+            k: g for key, getter in self._batch_getters.items()
+            for k, g in ((key, getter), (f"_{key}", _mask))
+        }  # fmt: skip
         self._items = {t: [c.kernel_arguments(t) for c in self.copies] for t in tasks}
         self._current = [self._items[tasks[0]][i] for i in range(n)]
         self._compiled = np.array([c.compiled for c in self.copies], dtype=np.bool_)
@@ -362,7 +453,9 @@ class StepCore:
         self._kernel: Any = None
         if self._compiled.all():
             self._batch = List(self._current)
-            self._kernel = bound_entry_point(step_batch, (self._batch, 0, n, 1, self.buffers))
+            self._kernel = bound_entry_point(
+                step_batch, (self._batch, 0, n, 1, self.rows, self.observations)
+            )
         most = min(os.cpu_count() or 1, n) if num_threads is None else min(int(num_threads), n)
         if self._kernel is None:
             most = 1  # the Python loop holds the GIL: threads cannot overlap it
@@ -381,51 +474,44 @@ class StepCore:
         if self._kernel is not None:
             self._batch[i] = item
         self.task[i] = task
-        self.goal[i] = goal
+        self.rows[i, C_GOAL : C_GOAL + 3] = goal
         self.warning_texts[i] = ""
-        begin_row(i, item, contact, warnings, self.buffers)
+        begin_row(i, item, contact, warnings, self.rows, self.observations)
 
     # ------------------------------------------------------------------ steps
     def step(self, n_steps: int, active: NDArray[np.bool_] | None = None) -> NDArray[np.intp]:
-        """Step the active copies (all by default) on the actions in ``buffers.actions``.
+        """Step the active copies (all by default) on the actions in :attr:`actions`.
 
         Returns the indices of the copies that hit a physics error; those were restarted
         from home and report it (see :func:`recover_row`).
         """
-        b = self.buffers
+        rows = self.rows
         # The common path (every copy active, no physics error) runs no array operation:
         # on this project's machines one small numpy call costs about a microsecond.
         if active is not None:
-            b.active[:] = active
+            rows[:, C_ACTIVE] = active
             self._all_active = False
         elif not self._all_active:
-            b.active[:] = 1
+            rows[:, C_ACTIVE] = 1.0
             self._all_active = True
         if self._texts_set:
             self.warning_texts[:] = ""
             self._texts_set = False
         with self._catcher:
-            if self._kernel is not None:
-                k = self.threads.next()
-                start = time.perf_counter()
-                slices = self._slices[k]
-                pending = [
-                    self._pool.submit(self._kernel, self._batch, lo, hi, n_steps, b)
-                    for lo, hi in slices[1:]
-                ] if self._pool is not None else []  # fmt: skip
-                n_errors = self._kernel(self._batch, *slices[0], n_steps, b)
-                for done in pending:
-                    n_errors += done.result()
-                self.threads.record(k, time.perf_counter() - start)
-            else:
+            if self._kernel is None:
                 for i in range(self.n):
-                    if b.active[i]:
+                    if rows[i, C_ACTIVE]:
                         self._step_in_python(i)
-                n_errors = int(np.count_nonzero(b.error & (b.active != 0)))
+                n_errors = int(np.count_nonzero(rows[:, C_ERROR] * rows[:, C_ACTIVE]))
+            elif self._pool is None:
+                # One thread: nothing to choose, so nothing to time.
+                n_errors = self._kernel(self._batch, 0, self.n, n_steps, rows, self.observations)
+            else:
+                n_errors = self._step_on_threads(n_steps)
         text = self._catcher.take()
         if not n_errors:
             return _NO_ERRORS
-        errors = np.flatnonzero(b.error & (b.active != 0))
+        errors = np.flatnonzero(rows[:, C_ERROR] * rows[:, C_ACTIVE])
         self._texts_set = True
         for i in errors:
             # One error in the batch: the warning hook's text is that copy's; more than one:
@@ -434,63 +520,65 @@ class StepCore:
                 text if len(errors) == 1 and text else self.copies[i].warning_text()
             )
             warnings = self.copies[i].restart_from_home()
-            recover_row(int(i), self._current[i], warnings, b)
+            recover_row(int(i), self._current[i], warnings, rows, self.observations)
         return errors
+
+    def _step_on_threads(self, n_steps: int) -> int:
+        """The compiled step on the thread count the chooser picks, timed for it."""
+        k = self.threads.next()
+        start = time.perf_counter()
+        slices = self._slices[k]
+        assert self._pool is not None
+        pending = [
+            self._pool.submit(self._kernel, self._batch, lo, hi, n_steps, self.rows, self.observations)
+            for lo, hi in slices[1:]
+        ]  # fmt: skip
+        n_errors = int(self._kernel(self._batch, *slices[0], n_steps, self.rows, self.observations))
+        for done in pending:
+            n_errors += done.result()
+        self.threads.record(k, time.perf_counter() - start)
+        return n_errors
 
     def _step_in_python(self, i: int) -> None:
         """Copy i's step with the Python physics loop (guides without a compiled form)."""
-        b = self.buffers
-        clip_action(i, b)
-        new, touched, total = self.copies[i].simulate_in_python(b.force[i])
-        after_physics(i, self._current[i], new, touched, total, b)
+        rows = self.rows
+        clip_action(i, rows)
+        new, touched, total = self.copies[i].simulate_in_python(rows[i, C_FORCE : C_FORCE + 3])
+        after_physics(i, self._current[i], new, touched, total, rows, self.observations)
+
+    def terminated(self) -> NDArray[np.bool_]:
+        """Which copies' last step ended their episode: success or a physics error."""
+        return (self.rows[:, C_SUCCESS] + self.rows[:, C_ERROR]) != 0.0
 
     # ------------------------------------------------------------------ info
-    def info(self, i: int | None = None) -> dict[str, Any]:
+    def info(self, i: int | None = None) -> LazyInfo:
         """The documented ``info`` of copy i (Python values), or of all copies (arrays).
 
-        The one owner of the info layout: the single env returns ``info(0)``, the vector
-        env ``info()`` (Gymnasium's vector format, masks added there).
+        The one owner of the info layout (:data:`INFO_KEYS`, :func:`copy_getters`,
+        :func:`batch_getters`): the single env returns ``info(0)``, the vector env
+        :meth:`info_with_masks`. A :class:`~pvf_gym.envs.lazy_info.LazyInfo` over a snapshot
+        of the rows taken now: one array copy per step, each value built when first read.
         """
-        b, s, rw = self.buffers, self.buffers.scalars, self.buffers.rewards
         if i is None:
-            return {
-                "ee_position": b.ee.copy(), "goal_position": self.goal.copy(),
-                "task": self.task.copy(), "tracking_error": s[:, S_TRACKING].copy(),
-                "collision": b.collided.copy(), "n_collisions": b.n_collisions.copy(),
-                "guide_probabilities": b.probs.copy(), "guide_weights": b.applied.copy(),
-                "guide_phases": b.phases.copy(), "operator_force": b.force.copy(),
-                "assistance_force": b.assist.copy(), "success": b.success.copy(),
-                "lyapunov": s[:, S_LYAPUNOV].copy(), "energy": s[:, S_ENERGY].copy(),
-                "tank_energy": s[:, S_TANK].copy(), "physics_error": b.error.copy(),
-                "physics_warning": self.warning_texts.copy(), "object_position": b.obj.copy(),
-                "distance_to_goal": s[:, S_GOAL_DIST].copy(),
-                "torque_saturated": s[:, S_SATURATED] != 0.0,
-                **{key: rw[:, c].copy() for c, key in enumerate(REWARD_KEYS)},
-            }  # fmt: skip
-        ee, goal, probs, applied, phases, force, assist, obj, scalars, rewards = self._rows[i]
-        row = scalars.tolist()
-        r = rewards.tolist()
-        return {
-            "ee_position": ee.copy(), "goal_position": goal.copy(), "task": self.task[i],
-            "tracking_error": row[S_TRACKING], "collision": bool(b.collided[i]),
-            "n_collisions": int(b.n_collisions[i]), "guide_probabilities": probs.copy(),
-            "guide_weights": applied.copy(), "guide_phases": phases.copy(),
-            "operator_force": force.copy(), "assistance_force": assist.copy(),
-            "success": bool(b.success[i]), "lyapunov": row[S_LYAPUNOV],
-            "energy": row[S_ENERGY], "tank_energy": row[S_TANK],
-            "physics_error": bool(b.error[i]), "physics_warning": self.warning_texts[i],
-            "object_position": obj.copy(), "distance_to_goal": row[S_GOAL_DIST],
-            "torque_saturated": row[S_SATURATED] != 0.0,
-            **dict(zip(REWARD_KEYS, r, strict=False)),
-        }  # fmt: skip
+            return LazyInfo(self._batch_getters, self._batch_snapshot(None))
+        snapshot = (self.rows[i].copy(), self.task[i], self.warning_texts[i])
+        return LazyInfo(self._copy_getters, snapshot)
+
+    def info_with_masks(self, mask: NDArray[np.bool_]) -> LazyInfo:
+        """Every copy's info in Gymnasium's vector format: each key followed by ``_key``,
+        whose value is ``mask`` (one array for every key)."""
+        return LazyInfo(self._masked_getters, self._batch_snapshot(mask))
+
+    def _batch_snapshot(self, mask: NDArray[np.bool_] | None) -> tuple[Any, ...]:
+        return (self.rows.copy(), self.task.copy(), self.warning_texts.copy(), mask)
 
     def copy_from(self, other: StepCore) -> None:
         """Take ``other``'s episode state (a core over copies built with the same kwargs)."""
-        for mine, theirs in zip(self.buffers, other.buffers, strict=True):
-            np.copyto(mine, theirs)
-        self.goal[:] = other.goal
+        np.copyto(self.rows, other.rows)
+        np.copyto(self.observations, other.observations)
         self.task[:] = other.task
         self.warning_texts[:] = other.warning_texts
+        self._all_active = bool(self.rows[:, C_ACTIVE].all())
         for i, task in enumerate(self.task):
             self._current[i] = self._items[task][i]
             if self._kernel is not None:

@@ -243,7 +243,9 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         )  # fmt: skip
         # The step itself (rewards, success, counters, physics errors, info) is the core's.
         self.core = StepCore([self], self.tasks, len(self.guides), weights)
-        self._obs_row = self.core.buffers.obs[0]
+        self._obs_row = self.core.obs[0]
+        self._action_row = self.core.actions[0]
+        self._reward_row = self.core.rewards[0]
         # The episode counters exist only from reset on; step refuses to run before it.
         self._needs_reset = True
 
@@ -442,7 +444,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         self._needs_reset = False
         if self.render_mode == "human":
             self.render()
-        return self.core.buffers.obs[0].copy(), self.core.info(0)
+        return self._obs_row.copy(), self.core.info(0)
 
     def step(
         self, action: NDArray[np.float32]
@@ -461,15 +463,14 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         a = act.tolist()
         if not (math.isfinite(a[0]) and math.isfinite(a[1]) and math.isfinite(a[2])):
             raise ValueError(f"action must be finite, got {a}")
+        self._action_row[:] = act
         core = self.core
-        b = core.buffers
-        b.actions[0] = act
         core.step(self.frame_skip)
         info = core.info(0)
         if self.render_mode == "human":
             self.render()
         terminated = info["success"] or info["physics_error"]
-        return self._obs_row.copy(), b.rewards[0, R_TOTAL].item(), terminated, False, info
+        return self._obs_row.copy(), self._reward_row[R_TOTAL].item(), terminated, False, info
 
     # ------------------------------------------------------------------ the step core's copy
     @property

@@ -174,7 +174,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             self._reset_once = True
         else:
             self._done[mask] = False
-        return self._core.buffers.obs.copy(), infos
+        return self._core.obs.copy(), infos
 
     def _reset_mask(self, mask: Any) -> NDArray[np.bool_] | None:
         """Gymnasium's ``reset_mask`` option checked: a bool array with one entry per copy."""
@@ -249,25 +249,28 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             bad = int(np.flatnonzero(~finite & stepping)[0])
             raise ValueError(f"action of env {bad} must be finite, got {act[bad].tolist()}")
         core = self._core
-        b = core.buffers
-        b.actions[:] = act
+        core.actions[:] = act
         core.step(self.envs[0].frame_skip, stepping if partial else None)
         self._elapsed[stepping] += 1
         holding = partial and self.autoreset_mode == AutoresetMode.DISABLED
         if partial and not holding:
             for i in np.flatnonzero(waiting):
                 self._reset_copy(int(i), None, None)
-        obs = b.obs.copy()
-        rewards = b.rewards[:, R_TOTAL].copy()
+        obs = core.obs.copy()
+        rewards = core.rewards[:, R_TOTAL].copy()
         if holding:
             rewards[waiting] = 0.0
-        terminated = b.success | b.error
+        terminated = core.terminated()
         truncated = (
             np.zeros(self.num_envs, np.bool_)
             if self.max_episode_steps is None
             else self._elapsed >= self.max_episode_steps
         )
-        infos = self._with_masks(core.info())
+        # The masks of a step are one read-only array (a mask is never written by its
+        # reader, and twenty copies per step cost more than the rest of the step's Python).
+        mask = self._all.copy()
+        mask.flags.writeable = False
+        infos: dict[str, Any] = core.info_with_masks(mask)
         if self.autoreset_mode == AutoresetMode.SAME_STEP:
             done = terminated | truncated
             if done.any():
@@ -277,7 +280,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
                     final_obs[i] = obs[i].copy()
                     self._add_info(final_info, self._row(infos, i), i)
                     self._reset_copy(int(i), None, None)
-                    obs[i] = b.obs[i]
+                    obs[i] = core.obs[i]
                     self._info_row(infos, core.info(int(i)), i)
                 final = {"final_obs": final_obs, "_final_obs": done.copy(),
                          "final_info": final_info, "_final_info": done.copy()}  # fmt: skip
@@ -314,20 +317,6 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
     def _row(infos: dict[str, Any], i: int) -> dict[str, Any]:
         """Copy i's info as the single env's dict (values as the env gives them)."""
         return {k: info_value(v[i]) for k, v in infos.items() if not k.startswith("_")}
-
-    def _with_masks(self, infos: dict[str, Any]) -> dict[str, Any]:
-        """Every key followed by its ``_key`` mask, all True: each copy reports every key.
-
-        The masks of a step are one read-only array (a mask is never written by its reader,
-        and twenty copies per step cost more than the rest of the step's Python).
-        """
-        mask = self._all.copy()
-        mask.flags.writeable = False
-        out: dict[str, Any] = {}
-        for key, value in infos.items():
-            out[key] = value
-            out[f"_{key}"] = mask
-        return out
 
     @property
     def num_threads(self) -> int:

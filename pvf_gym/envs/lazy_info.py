@@ -1,0 +1,178 @@
+"""``info`` as a dict whose values are computed when they are read.
+
+An env step's ``info`` has two dozen keys, eight of them fresh arrays: built eagerly it
+cost 5-9 µs per step (``scripts/bench_env.py``), more than the env's own Python, and most
+steps nobody reads most keys (a training loop reads none; the benchmark reads a few). A
+:class:`LazyInfo` holds a snapshot of the step's values (one array copy, taken at the step,
+so a later step cannot change it) and a table of getters, one per key; a key's value is
+computed from the snapshot the first time it is read and kept, so it is the same object on
+every read and a change to it persists, as in a plain dict.
+
+It **is** a ``dict`` (Gymnasium's checker asserts ``isinstance(info, dict)``), and every
+Python-level use behaves as the plain dict of the same values: ``info[key]``, ``get``,
+``in``, ``len``, iteration and ``keys``/``values``/``items`` (in the table's key order, then
+keys the user added), ``dict(info)``, ``{**info}``, ``f(**info)``, ``==``, ``repr``,
+``copy``/``deepcopy``/``pickle`` (which give a plain ``dict``), ``|``, and every mutation.
+Anything that iterates, compares, copies or deletes first computes every value. Only C code
+that reads a dict's storage directly, bypassing its methods (``dict.copy(info)`` called
+unbound, say), would see the keys computed so far; one key is always computed at
+construction, so even such code never mistakes an info for an empty dict (the json
+encoder's fast path for ``{}`` checks exactly that).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterator, Mapping
+from typing import Any
+
+Getter = Callable[[Any], Any]
+
+_MISSING = object()
+
+
+class LazyInfo(dict):  # type: ignore[type-arg]
+    """A dict of ``getters``' keys whose values are ``getters[key](snapshot)`` on first read.
+
+    ``getters`` is shared by every info of an env (keys in the order the info lists
+    them); ``snapshot`` is this step's values, owned by this info alone. The first key is
+    computed at once (module docstring).
+    """
+
+    __slots__ = ("_getters", "_snapshot", "_full")
+
+    def __init__(self, getters: Mapping[str, Getter], snapshot: Any) -> None:
+        self._getters = getters
+        self._snapshot = snapshot
+        self._full = False
+        first = next(iter(getters))
+        dict.__setitem__(self, first, getters[first](snapshot))
+
+    # ------------------------------------------------------------------ one key
+    def __getitem__(self, key: str) -> Any:
+        value = dict.get(self, key, _MISSING)
+        if value is not _MISSING:
+            return value
+        if not self._full:
+            getter = self._getters.get(key)
+            if getter is not None:
+                value = getter(self._snapshot)
+                dict.__setitem__(self, key, value)
+                return value
+        raise KeyError(key)
+
+    def get(self, key: str, default: Any = None) -> Any:  # type: ignore[override]
+        """``info[key]`` if the key is there, else ``default``."""
+        value = dict.get(self, key, _MISSING)
+        if value is not _MISSING:
+            return value
+        if not self._full and key in self._getters:
+            return self[key]
+        return default
+
+    def __contains__(self, key: object) -> bool:
+        return dict.__contains__(self, key) or (not self._full and key in self._getters)
+
+    def setdefault(self, key: str, default: Any = None) -> Any:
+        """``info[key]``, after setting it to ``default`` if it is not there."""
+        if key in self:
+            return self[key]
+        dict.__setitem__(self, key, default)
+        return default
+
+    # ------------------------------------------------------------------ every key
+    def materialize(self) -> None:
+        """Compute every value, in the getters' key order followed by the keys added."""
+        if self._full:
+            return
+        have = dict(dict.items(self))
+        dict.clear(self)
+        for key, getter in self._getters.items():
+            value = have.pop(key, _MISSING)
+            dict.__setitem__(self, key, getter(self._snapshot) if value is _MISSING else value)
+        dict.update(self, have)
+        self._full = True
+        self._snapshot = None
+
+    def __iter__(self) -> Iterator[str]:
+        self.materialize()
+        return dict.__iter__(self)
+
+    def __reversed__(self) -> Iterator[str]:
+        self.materialize()
+        return dict.__reversed__(self)  # type: ignore[no-any-return]
+
+    def __len__(self) -> int:
+        self.materialize()
+        return dict.__len__(self)
+
+    def keys(self) -> Any:
+        """The keys (a ``dict_keys`` view), every value computed first."""
+        self.materialize()
+        return dict.keys(self)
+
+    def values(self) -> Any:
+        """The values (a ``dict_values`` view), every value computed first."""
+        self.materialize()
+        return dict.values(self)
+
+    def items(self) -> Any:
+        """The items (a ``dict_items`` view), every value computed first."""
+        self.materialize()
+        return dict.items(self)
+
+    def __repr__(self) -> str:
+        self.materialize()
+        return dict.__repr__(self)
+
+    def __eq__(self, other: object) -> bool:
+        self.materialize()
+        if isinstance(other, LazyInfo):
+            other.materialize()
+        return dict.__eq__(self, other)
+
+    def __ne__(self, other: object) -> bool:
+        equal = self.__eq__(other)
+        return equal if equal is NotImplemented else not equal
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def __or__(self, other: Any) -> Any:
+        self.materialize()
+        return dict(self) | other
+
+    def __ror__(self, other: Any) -> Any:
+        self.materialize()
+        return other | dict(self)
+
+    def __ior__(self, other: Any) -> LazyInfo:
+        self.update(other)
+        return self
+
+    def copy(self) -> dict[str, Any]:
+        """A plain dict of every key and value (a shallow copy, as ``dict.copy``)."""
+        self.materialize()
+        return dict(dict.items(self))
+
+    def __reduce__(self) -> tuple[type, tuple[dict[str, Any]]]:
+        # pickle, copy and deepcopy give the plain dict of the same keys and values.
+        return (dict, (self.copy(),))
+
+    # ------------------------------------------------------------------ mutations
+    def __delitem__(self, key: str) -> None:
+        self.materialize()
+        dict.__delitem__(self, key)
+
+    def pop(self, key: str, *default: Any) -> Any:
+        """Remove ``key`` and return its value (or ``default``), as ``dict.pop``."""
+        self.materialize()
+        return dict.pop(self, key, *default)
+
+    def popitem(self) -> tuple[str, Any]:
+        """Remove and return the last item, as ``dict.popitem``."""
+        self.materialize()
+        return dict.popitem(self)
+
+    def clear(self) -> None:
+        """Remove every key."""
+        self.materialize()
+        dict.clear(self)
