@@ -38,7 +38,12 @@ def _toy() -> tuple[LazyInfo, dict[str, int], dict[str, Any]]:
         return get
 
     snapshot = {"a": 1.5, "b": True, "c": np.arange(3.0)}
-    return LazyInfo({k: getter(k) for k in "abc"}, snapshot), calls, dict(snapshot)
+    getters = {k: getter(k) for k in "abc"}
+
+    def whole(snap: dict[str, Any]) -> dict[str, Any]:
+        return {k: get(snap) for k, get in getters.items()}
+
+    return LazyInfo(getters, whole, snapshot), calls, dict(snapshot)
 
 
 def test_a_value_is_computed_once_when_first_read_and_kept() -> None:
@@ -87,9 +92,9 @@ def test_comparison_length_repr_and_json_see_every_key() -> None:
     assert len(info) == 3 and list(reversed(info)) == ["c", "b", "a"]
     scalars = {"a": 1.5, "b": True}  # == of dicts holding arrays raises, lazy or not
     getters = {k: (lambda key: lambda snap: snap[key])(k) for k in scalars}
-    lazy = LazyInfo(getters, scalars)
+    lazy = LazyInfo(getters, dict, scalars)
     assert lazy == scalars and scalars == lazy and not (lazy != scalars)
-    assert lazy != {"a": 1.5} and lazy == LazyInfo(getters, scalars)
+    assert lazy != {"a": 1.5} and lazy == LazyInfo(getters, dict, scalars)
     fresh, _, _ = _toy()
     assert repr(fresh) == repr(plain)
     fresh, _, _ = _toy()
@@ -114,10 +119,14 @@ def test_mutations_keep_the_key_order_of_a_dict() -> None:
     assert info == {} and len(info) == 0
 
 
-def _assert_same_info(late: dict[str, Any], eager: dict[str, Any]) -> None:
-    """Key by key: the same keys in the same order, the same types and dtypes, equal values."""
-    assert list(late) == list(eager) == list(INFO_KEYS)
-    for key, want in eager.items():
+def _assert_same_info(late: dict[str, Any], eager: dict[str, Any], rng: Any = None) -> None:
+    """Key by key (each read alone, in ``rng``'s order): the same types and dtypes and equal
+    values; then the same keys in the same order."""
+    keys = list(eager)
+    if rng is not None:
+        rng.shuffle(keys)
+    for key in keys:
+        want = eager[key]
         got = late[key]
         assert type(got) is type(want), key
         if isinstance(want, np.ndarray):
@@ -126,12 +135,13 @@ def _assert_same_info(late: dict[str, Any], eager: dict[str, Any]) -> None:
             np.testing.assert_array_equal(got, want, err_msg=key)
         else:
             assert got == want, key
+    assert list(late) == list(eager) == list(INFO_KEYS)
 
 
 @pytest.mark.parametrize("mode", MODES)
 def test_the_env_info_read_late_equals_the_info_built_at_once(mode: str) -> None:
-    """Every step's info, each key read only after two more steps (in an order of its own),
-    equals the same step's info materialized at once, and that one the env's state."""
+    """Every step's info, each key read alone only after two more steps (in an order of its
+    own), equals the same step's info read whole at once, and that one the env's state."""
     env = CupboardEnv(assistance=mode)
     rng = np.random.default_rng(3)
     _, info = env.reset(seed=3)
@@ -153,11 +163,7 @@ def test_the_env_info_read_late_equals_the_info_built_at_once(mode: str) -> None
         held.append((info, eager))
         if len(held) > 2:
             late, want = held.pop(0)
-            keys = list(INFO_KEYS)
-            rng.shuffle(keys)
-            for key in keys[:10]:
-                late[key]  # some keys read first, out of order; the rest on iteration
-            _assert_same_info(late, want)
+            _assert_same_info(late, want, rng)
         if terminated:
             break
 

@@ -353,43 +353,75 @@ INFO_KEYS = tuple(_columns(1))
 """The keys of ``info``, in the order the single and the vector env give them."""
 
 
-def copy_getters(n_guides: int) -> dict[str, Getter]:
-    """One copy's info, key by key, from its snapshot ``(row, task, warning text)``.
+class InfoBuilders(NamedTuple):
+    """How an info is computed from its snapshot: one getter per key, and every key at once
+    (what :class:`~pvf_gym.envs.lazy_info.LazyInfo` takes)."""
 
-    Python floats, bools and ints, and a fresh float64 array per vector, as Gymnasium's
-    MuJoCo envs give them.
-    """
-    kinds: dict[str, Callable[[int, int], Getter]] = {
-        "vector": lambda a, b: lambda snap: snap[0][a:b].copy(),
-        "float": lambda a, b: lambda snap: snap[0][a].item(),
-        "flag": lambda a, b: lambda snap: snap[0][a].item() != 0.0,
-        "count": lambda a, b: lambda snap: int(snap[0][a]),
-        "task": lambda a, b: lambda snap: snap[1],
-        "warning": lambda a, b: lambda snap: snap[2],
-    }
-    return {key: kinds[kind](a, b) for key, (kind, a, b) in _columns(n_guides).items()}
+    getters: dict[str, Getter]
+    whole: Callable[[Any], dict[str, Any]]
 
 
-def batch_getters(n_guides: int) -> dict[str, Getter]:
-    """Every copy's info, key by key, from the snapshot ``(rows, tasks, warning texts, mask)``.
-
-    One contiguous array per key over the copies (Gymnasium's vector format): float64 for
-    vectors and floats, bool for flags, int64 for counts, object for the two strings.
-    """
-    kinds: dict[str, Callable[[int, int], Getter]] = {
-        "vector": lambda a, b: lambda snap: snap[0][:, a:b].copy(),
-        "float": lambda a, b: lambda snap: snap[0][:, a].copy(),
-        "flag": lambda a, b: lambda snap: snap[0][:, a] != 0.0,
-        "count": lambda a, b: lambda snap: snap[0][:, a].astype(np.int64),
-        "task": lambda a, b: lambda snap: snap[1],
-        "warning": lambda a, b: lambda snap: snap[2],
-    }
-    return {key: kinds[kind](a, b) for key, (kind, a, b) in _columns(n_guides).items()}
+def _copy_value(kind: str, a: int, b: int, row: Any, v: Any, task: str, text: str) -> Any:
+    """One key of one copy's info from its ``row`` (``v``: the row or its ``tolist()``):
+    Python floats, bools and ints, a fresh float64 array per vector, as Gymnasium's MuJoCo
+    envs give them."""
+    if kind == "vector":
+        return row[a:b].copy()
+    if kind == "float":
+        return float(v[a])
+    if kind == "flag":
+        return bool(v[a] != 0.0)
+    if kind == "count":
+        return int(v[a])
+    return task if kind == "task" else text
 
 
-def _mask(snap: tuple[Any, ...]) -> Any:
-    """A ``_key`` entry of the vector info: the step's mask."""
-    return snap[3]
+def copy_info(n_guides: int) -> InfoBuilders:
+    """One copy's info from its snapshot ``(row, task, warning text)``."""
+    plan = [(key, *spec) for key, spec in _columns(n_guides).items()]
+
+    def getter(kind: str, a: int, b: int) -> Getter:
+        return lambda snap: _copy_value(kind, a, b, snap[0], snap[0], snap[1], snap[2])
+
+    def whole(snap: tuple[Any, ...]) -> dict[str, Any]:
+        row, task, text = snap
+        v = row.tolist()
+        return {key: _copy_value(kind, a, b, row, v, task, text) for key, kind, a, b in plan}
+
+    return InfoBuilders({key: getter(kind, a, b) for key, kind, a, b in plan}, whole)
+
+
+def _batch_value(kind: str, a: int, b: int, snap: tuple[Any, ...]) -> Any:
+    """One key of every copy's info from the snapshot ``(rows, tasks, warning texts, mask)``:
+    one contiguous array over the copies (Gymnasium's vector format), float64 for vectors
+    and floats, bool for flags, int64 for counts, object for the two strings; ``"mask"`` is
+    a ``_key`` entry, the step's mask."""
+    rows = snap[0]
+    if kind == "vector":
+        return rows[:, a:b].copy()
+    if kind == "float":
+        return rows[:, a].copy()
+    if kind == "flag":
+        return rows[:, a] != 0.0
+    if kind == "count":
+        return rows[:, a].astype(np.int64)
+    return {"task": snap[1], "warning": snap[2], "mask": snap[3]}[kind]
+
+
+def batch_info(n_guides: int, masks: bool) -> InfoBuilders:
+    """Every copy's info from the snapshot ``(rows, tasks, warning texts, mask)``; with
+    ``masks``, each key followed by its ``_key`` mask, as Gymnasium's vector envs give it."""
+    plan = [(key, *spec) for key, spec in _columns(n_guides).items()]
+    if masks:
+        plan = [e for p in plan for e in (p, (f"_{p[0]}", "mask", 0, 0))]
+
+    def getter(kind: str, a: int, b: int) -> Getter:
+        return lambda snap: _batch_value(kind, a, b, snap)
+
+    def whole(snap: tuple[Any, ...]) -> dict[str, Any]:
+        return {key: _batch_value(kind, a, b, snap) for key, kind, a, b in plan}
+
+    return InfoBuilders({key: getter(kind, a, b) for key, kind, a, b in plan}, whole)
 
 
 _NO_ERRORS = np.zeros(0, np.intp)
@@ -437,12 +469,9 @@ class StepCore:
         self.rewards = self.rows[:, C_REWARDS : C_REWARDS + N_REWARDS]
         self.task = np.full(n, tasks[0], dtype=object)
         self.warning_texts = np.full(n, "", dtype=object)
-        self._copy_getters = copy_getters(self.n_guides)
-        self._batch_getters = batch_getters(self.n_guides)
-        self._masked_getters = {
-            k: g for key, getter in self._batch_getters.items()
-            for k, g in ((key, getter), (f"_{key}", _mask))
-        }  # fmt: skip
+        self._copy_info = copy_info(self.n_guides)
+        self._batch_info = batch_info(self.n_guides, masks=False)
+        self._masked_info = batch_info(self.n_guides, masks=True)
         self._items = {t: [c.kernel_arguments(t) for c in self.copies] for t in tasks}
         self._current = [self._items[tasks[0]][i] for i in range(n)]
         self._compiled = np.array([c.compiled for c in self.copies], dtype=np.bool_)
@@ -554,20 +583,20 @@ class StepCore:
     def info(self, i: int | None = None) -> LazyInfo:
         """The documented ``info`` of copy i (Python values), or of all copies (arrays).
 
-        The one owner of the info layout (:data:`INFO_KEYS`, :func:`copy_getters`,
-        :func:`batch_getters`): the single env returns ``info(0)``, the vector env
+        The one owner of the info layout (:data:`INFO_KEYS`, :func:`copy_info`,
+        :func:`batch_info`): the single env returns ``info(0)``, the vector env
         :meth:`info_with_masks`. A :class:`~pvf_gym.envs.lazy_info.LazyInfo` over a snapshot
         of the rows taken now: one array copy per step, each value built when first read.
         """
         if i is None:
-            return LazyInfo(self._batch_getters, self._batch_snapshot(None))
+            return LazyInfo(*self._batch_info, self._batch_snapshot(None))
         snapshot = (self.rows[i].copy(), self.task[i], self.warning_texts[i])
-        return LazyInfo(self._copy_getters, snapshot)
+        return LazyInfo(*self._copy_info, snapshot)
 
     def info_with_masks(self, mask: NDArray[np.bool_]) -> LazyInfo:
         """Every copy's info in Gymnasium's vector format: each key followed by ``_key``,
         whose value is ``mask`` (one array for every key)."""
-        return LazyInfo(self._masked_getters, self._batch_snapshot(mask))
+        return LazyInfo(*self._masked_info, self._batch_snapshot(mask))
 
     def _batch_snapshot(self, mask: NDArray[np.bool_] | None) -> tuple[Any, ...]:
         return (self.rows.copy(), self.task.copy(), self.warning_texts.copy(), mask)

@@ -33,15 +33,22 @@ _MISSING = object()
 class LazyInfo(dict):  # type: ignore[type-arg]
     """A dict of ``getters``' keys whose values are ``getters[key](snapshot)`` on first read.
 
-    ``getters`` is shared by every info of an env (keys in the order the info lists
-    them); ``snapshot`` is this step's values, owned by this info alone. The first key is
-    computed at once (module docstring).
+    ``getters`` (keys in the order the info lists them) and ``whole`` (``snapshot`` → the
+    dict of every key, in that order: what a read of the whole info computes, faster than
+    key by key) are shared by every info of an env; ``snapshot`` is this step's values,
+    owned by this info alone. The first key is computed at once (module docstring).
     """
 
-    __slots__ = ("_getters", "_snapshot", "_full")
+    __slots__ = ("_getters", "_whole", "_snapshot", "_full")
 
-    def __init__(self, getters: Mapping[str, Getter], snapshot: Any) -> None:
+    def __init__(
+        self,
+        getters: Mapping[str, Getter],
+        whole: Callable[[Any], dict[str, Any]],
+        snapshot: Any,
+    ) -> None:
         self._getters = getters
+        self._whole = whole
         self._snapshot = snapshot
         self._full = False
         first = next(iter(getters))
@@ -81,15 +88,17 @@ class LazyInfo(dict):  # type: ignore[type-arg]
 
     # ------------------------------------------------------------------ every key
     def materialize(self) -> None:
-        """Compute every value, in the getters' key order followed by the keys added."""
+        """Compute every value, in the getters' key order followed by the keys added.
+
+        Values already read (or set by the user) are kept as they are, in their place.
+        """
         if self._full:
             return
-        have = dict(dict.items(self))
+        values = self._whole(self._snapshot)
+        for key, value in dict.items(self):
+            values[key] = value
         dict.clear(self)
-        for key, getter in self._getters.items():
-            value = have.pop(key, _MISSING)
-            dict.__setitem__(self, key, getter(self._snapshot) if value is _MISSING else value)
-        dict.update(self, have)
+        dict.update(self, values)
         self._full = True
         self._snapshot = None
 
