@@ -14,7 +14,8 @@ It also splits one physics step of the env's compiled loop into its parts, each 
 alone in one compiled loop on the env's own state and as a fraction of ``mj_step2`` +
 ``mj_step1``: the wrist Jacobian, M⁻¹Jᵀ and M q̇ from MuJoCo, the guides' evaluation and
 the controller tick; and one env step's work around the kernel (``env.step`` against the
-bound kernel call, and building ``info``), per physics step.
+bound kernel call, and building ``info``; ``info`` is lazy, so reading it whole, as
+``dict(info)``, is shown apart), per physics step.
 """
 
 from __future__ import annotations
@@ -94,8 +95,9 @@ def part_microseconds(repeats: int) -> dict[str, float]:
     return {name: float(np.median(t)) for name, t in times.items()}
 
 
-def around_kernel_microseconds(repeats: int, steps: int = 2000) -> tuple[float, float]:
-    """µs per env step of ``env.step`` beyond its bound kernel call, and of building ``info``.
+def around_kernel_microseconds(repeats: int, steps: int = 2000) -> tuple[float, float, float]:
+    """µs per env step of ``env.step`` beyond its bound kernel call, of building ``info``
+    (a lazy dict over one snapshot of the rows), and of reading it whole (``dict(info)``).
 
     The bound kernel call and ``env.step`` (zero action) alternate on the same env, each
     timed alone, so both see the same states and the same machine load.
@@ -103,7 +105,7 @@ def around_kernel_microseconds(repeats: int, steps: int = 2000) -> tuple[float, 
     env = CupboardEnv(assistance="multi")
     core = env.core
     action = np.zeros(3, dtype=np.float32)
-    outside, info = [], []
+    outside, info, whole = [], [], []
     for r in range(repeats):
         env.reset(seed=r)
         kernel_s = step_s = 0.0
@@ -119,7 +121,11 @@ def around_kernel_microseconds(repeats: int, steps: int = 2000) -> tuple[float, 
         for _ in range(steps):
             core.info(0)
         info.append((time.perf_counter() - start) / steps * 1e6)
-    return float(np.median(outside)), float(np.median(info))
+        start = time.perf_counter()
+        for _ in range(steps):
+            dict(core.info(0))
+        whole.append((time.perf_counter() - start) / steps * 1e6)
+    return float(np.median(outside)), float(np.median(info)), float(np.median(whole))
 
 
 def env_and_raw_rates(n_env_steps: int, seed: int = 0) -> tuple[float, float]:
@@ -250,9 +256,10 @@ def main() -> None:
     print("one physics step of the compiled loop, each part alone (median µs, / step2+step1):")
     for name, us in parts.items():
         print(f"  {name:<22}: {us:8.2f} µs  {us / step:6.3f}")
-    outside, info = around_kernel_microseconds(max(args.repeats, 3))
+    outside, info, whole = around_kernel_microseconds(max(args.repeats, 3))
     print(f"env.step beyond its kernel call   : {outside:8.1f} µs per env step "
-          f"({outside / 10:.1f} per physics step), of which info {info:.1f}")  # fmt: skip
+          f"({outside / 10:.1f} per physics step), of which info {info:.1f} "
+          f"(read whole: {whole:.1f})")  # fmt: skip
     kind = "GMR library" if _has_learned() else "spline guides"
     for n in (1, 2, 8, 64):
         us = tick_microseconds(n, repeats=2000)

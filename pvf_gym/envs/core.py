@@ -263,10 +263,15 @@ def step_batch(
     array operation.
     """
     errors = 0
-    for i in range(lo, hi):
-        if rows[i, C_ACTIVE] == 0.0:
+    # Iterating the typed List borrows each item; ``items[i]`` would copy it and count a
+    # reference to each of its ~60 arrays, about 1 µs per copy and step.
+    i = -1
+    for item in items:
+        i += 1
+        if i < lo or rows[i, C_ACTIVE] == 0.0:
             continue
-        item = items[i]
+        if i >= hi:
+            break
         loop = item.loop
         clip_action(i, rows)
         for r in range(3):

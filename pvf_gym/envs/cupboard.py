@@ -170,7 +170,9 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     during this step, e.g. "Nan, Inf or huge value in QACC at DOF 0. The simulation is
     unstable. Time = 0.0120.", else ""; MuJoCo neither prints it nor writes
     `MUJOCO_LOG.TXT`), plus `object_position`, `distance_to_goal`,
-    `torque_saturated` and the four reward terms.
+    `torque_saturated` and the four reward terms. `info` is a `dict` whose values are
+    computed from the step's state when first read (`pvf_gym.envs.lazy_info.LazyInfo`), so
+    a key nobody reads costs nothing; `pickle` and `copy` of it give a plain `dict`.
 
     ## Arguments
 
