@@ -131,7 +131,7 @@ def _assert_same_info(late: dict[str, Any], eager: dict[str, Any], rng: Any = No
         assert type(got) is type(want), key
         if isinstance(want, np.ndarray):
             assert got.dtype == want.dtype and got.shape == want.shape, key
-            assert got.flags.c_contiguous and got.flags.owndata, key
+            assert got.flags.c_contiguous and got.flags.writeable, key
             np.testing.assert_array_equal(got, want, err_msg=key)
         else:
             assert got == want, key

@@ -30,7 +30,7 @@ from __future__ import annotations
 
 import os
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Sequence
 from concurrent.futures import ThreadPoolExecutor
 from typing import Any, NamedTuple, Protocol
 
@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 
 from pvf_gym.control.interface import E_LYAPUNOV, E_STORAGE, E_TANK, G_P, G_PHASE, G_W, V_SATURATED
 from pvf_gym.conventions import OBS_SIZE
-from pvf_gym.envs.lazy_info import Getter, LazyInfo
+from pvf_gym.envs.lazy_info import InfoBuilders, LazyInfo, compile_builders
 from pvf_gym.envs.observe import (
     O_GOAL_DIST,
     O_SUCCESS,
@@ -358,75 +358,43 @@ INFO_KEYS = tuple(_columns(1))
 """The keys of ``info``, in the order the single and the vector env give them."""
 
 
-class InfoBuilders(NamedTuple):
-    """How an info is computed from its snapshot: one getter per key, and every key at once
-    (what :class:`~pvf_gym.envs.lazy_info.LazyInfo` takes)."""
+_COPY_KINDS = {
+    "vector": "row[{a}:{b}]", "float": "float(v[{a}])", "flag": "bool(v[{a}] != 0.0)",
+    "count": "int(v[{a}])", "task": "task", "warning": "text",
+}  # fmt: skip
+"""One copy's info value of each kind, from its row (``v``: the row, or its ``tolist()`` when
+every key is built): Python floats, bools and ints, as Gymnasium's MuJoCo envs give them,
+and a float64 array per vector, a view of the info's own snapshot (so no later step can
+change it; making the view costs what copying it would, the copy would add as much again)."""
 
-    getters: dict[str, Getter]
-    whole: Callable[[Any], dict[str, Any]]
-
-
-def _copy_value(kind: str, a: int, b: int, row: Any, v: Any, task: str, text: str) -> Any:
-    """One key of one copy's info from its ``row`` (``v``: the row or its ``tolist()``):
-    Python floats, bools and ints, a fresh float64 array per vector, as Gymnasium's MuJoCo
-    envs give them."""
-    if kind == "vector":
-        return row[a:b].copy()
-    if kind == "float":
-        return float(v[a])
-    if kind == "flag":
-        return bool(v[a] != 0.0)
-    if kind == "count":
-        return int(v[a])
-    return task if kind == "task" else text
+_BATCH_KINDS = {
+    "vector": "rows[:, {a}:{b}].copy()", "float": "rows[:, {a}].copy()",
+    "flag": "rows[:, {a}] != 0.0", "count": "rows[:, {a}].astype(np.int64)", "task": "tasks",
+    "warning": "texts", "mask": "mask",
+}  # fmt: skip
+"""Every copy's info value of each kind: one contiguous array over the copies (Gymnasium's
+vector format), float64 for vectors and floats, bool for flags, int64 for counts, object
+for the two strings; ``"mask"`` is a ``_key`` entry of the vector format, the step's mask."""
 
 
 def copy_info(n_guides: int) -> InfoBuilders:
     """One copy's info from its snapshot ``(row, task, warning text)``."""
-    plan = [(key, *spec) for key, spec in _columns(n_guides).items()]
-
-    def getter(kind: str, a: int, b: int) -> Getter:
-        return lambda snap: _copy_value(kind, a, b, snap[0], snap[0], snap[1], snap[2])
-
-    def whole(snap: tuple[Any, ...]) -> dict[str, Any]:
-        row, task, text = snap
-        v = row.tolist()
-        return {key: _copy_value(kind, a, b, row, v, task, text) for key, kind, a, b in plan}
-
-    return InfoBuilders({key: getter(kind, a, b) for key, kind, a, b in plan}, whole)
-
-
-def _batch_value(kind: str, a: int, b: int, snap: tuple[Any, ...]) -> Any:
-    """One key of every copy's info from the snapshot ``(rows, tasks, warning texts, mask)``:
-    one contiguous array over the copies (Gymnasium's vector format), float64 for vectors
-    and floats, bool for flags, int64 for counts, object for the two strings; ``"mask"`` is
-    a ``_key`` entry, the step's mask."""
-    rows = snap[0]
-    if kind == "vector":
-        return rows[:, a:b].copy()
-    if kind == "float":
-        return rows[:, a].copy()
-    if kind == "flag":
-        return rows[:, a] != 0.0
-    if kind == "count":
-        return rows[:, a].astype(np.int64)
-    return {"task": snap[1], "warning": snap[2], "mask": snap[3]}[kind]
+    columns = _columns(n_guides).items()
+    plan = [(key, _COPY_KINDS[kind].format(a=a, b=b)) for key, (kind, a, b) in columns]
+    return compile_builders(
+        plan, "row, task, text = snap; v = row", "row, task, text = snap; v = row.tolist()", {}
+    )
 
 
 def batch_info(n_guides: int, masks: bool) -> InfoBuilders:
     """Every copy's info from the snapshot ``(rows, tasks, warning texts, mask)``; with
     ``masks``, each key followed by its ``_key`` mask, as Gymnasium's vector envs give it."""
-    plan = [(key, *spec) for key, spec in _columns(n_guides).items()]
+    columns = _columns(n_guides).items()
+    plan = [(key, _BATCH_KINDS[kind].format(a=a, b=b)) for key, (kind, a, b) in columns]
     if masks:
-        plan = [e for p in plan for e in (p, (f"_{p[0]}", "mask", 0, 0))]
-
-    def getter(kind: str, a: int, b: int) -> Getter:
-        return lambda snap: _batch_value(kind, a, b, snap)
-
-    def whole(snap: tuple[Any, ...]) -> dict[str, Any]:
-        return {key: _batch_value(kind, a, b, snap) for key, kind, a, b in plan}
-
-    return InfoBuilders({key: getter(kind, a, b) for key, kind, a, b in plan}, whole)
+        plan = [e for p in plan for e in (p, (f"_{p[0]}", "mask"))]
+    prelude = "rows, tasks, texts, mask = snap"
+    return compile_builders(plan, prelude, prelude, {"np": np})
 
 
 _NO_ERRORS = np.zeros(0, np.intp)

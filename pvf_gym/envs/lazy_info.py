@@ -22,8 +22,8 @@ encoder's fast path for ``{}`` checks exactly that).
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterator, Mapping
-from typing import Any
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from typing import Any, NamedTuple
 
 Getter = Callable[[Any], Any]
 
@@ -185,3 +185,36 @@ class LazyInfo(dict):  # type: ignore[type-arg]
         """Remove every key."""
         self.materialize()
         dict.clear(self)
+
+
+class InfoBuilders(NamedTuple):
+    """How an info is computed from its snapshot: one getter per key, and every key at once
+    (what :class:`LazyInfo` takes after its snapshot)."""
+
+    getters: dict[str, Getter]
+    whole: Callable[[Any], dict[str, Any]]
+
+
+def compile_builders(
+    plan: Sequence[tuple[str, str]],
+    key_prelude: str,
+    whole_prelude: str,
+    names: Mapping[str, Any],
+) -> InfoBuilders:
+    """The getters and the whole-info builder of ``plan``, compiled from its expressions.
+
+    ``plan`` lists (key, Python expression of the key's value); ``key_prelude`` and
+    ``whole_prelude`` are the statements that bind the expressions' names from ``snap``,
+    for one key and for every key (where e.g. one ``tolist()`` serves all scalars). The
+    whole info is one dict display, as a hand-written builder would be, so reading an info
+    whole costs what building it eagerly did; the plan stays the one statement of the
+    layout. ``names`` are the globals the expressions use (``np``, say).
+    """
+    scope: dict[str, Any] = dict(names)
+    body = "".join(f"\n        {key!r}: {expr}," for key, expr in plan)
+    source = f"def whole(snap):\n    {whole_prelude}\n    return {{{body}\n    }}\n"
+    for j, (_, expr) in enumerate(plan):
+        source += f"def get_{j}(snap):\n    {key_prelude}\n    return {expr}\n"
+    exec(compile(source, "<pvf_gym info builders>", "exec"), scope)  # noqa: S102
+    getters = {key: scope[f"get_{j}"] for j, (key, _) in enumerate(plan)}
+    return InfoBuilders(getters, scope["whole"])
