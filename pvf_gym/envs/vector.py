@@ -139,6 +139,8 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
         self._done = np.zeros(n, np.bool_)
         self._reset_once = False
         self._all = np.ones(n, np.bool_)
+        self._none = np.zeros(n, np.bool_)
+        self._frame_skip = first.frame_skip
 
     # ------------------------------------------------------------------ reset
     def reset(
@@ -241,17 +243,21 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
             raise ValueError(f"actions must have shape ({self.num_envs}, 3), got {act.shape}")
         # The copies that finished at an earlier step are not stepped: next-step autoreset
         # resets them now; with autoreset disabled they are held until reset_mask resets them.
-        waiting = self._done.copy() if self.autoreset_mode != AutoresetMode.SAME_STEP else None
-        partial = waiting is not None and bool(waiting.any())
+        # The common path (every copy steps) costs as few numpy calls as it can.
+        same_step = self.autoreset_mode == AutoresetMode.SAME_STEP
+        partial = not same_step and bool(self._done.any())
+        waiting = self._done.copy() if partial else self._none
         stepping = ~waiting if partial else self._all
-        finite = np.isfinite(act).all(axis=1)
-        if not finite[stepping].all():
-            bad = int(np.flatnonzero(~finite & stepping)[0])
+        if not (np.isfinite(act[stepping]) if partial else np.isfinite(act)).all():
+            bad = int(np.flatnonzero(~np.isfinite(act).all(axis=1) & stepping)[0])
             raise ValueError(f"action of env {bad} must be finite, got {act[bad].tolist()}")
         core = self._core
         core.actions[:] = act
-        core.step(self.envs[0].frame_skip, stepping if partial else None)
-        self._elapsed[stepping] += 1
+        core.step(self._frame_skip, stepping if partial else None)
+        if partial:
+            self._elapsed[stepping] += 1
+        else:
+            self._elapsed += 1
         holding = partial and self.autoreset_mode == AutoresetMode.DISABLED
         if partial and not holding:
             for i in np.flatnonzero(waiting):
@@ -286,7 +292,7 @@ class CupboardVectorEnv(VectorEnv[NDArray[np.float32], NDArray[np.float32], NDAr
                          "final_info": final_info, "_final_info": done.copy()}  # fmt: skip
                 # Gymnasium's key order: the final entries come first when copy 0 is done.
                 infos = {**final, **infos} if done[0] else {**infos, **final}
-        elif waiting is not None:
+        else:
             self._done = terminated | truncated
         return obs, rewards, terminated, truncated, infos
 
