@@ -258,7 +258,7 @@ def step_batch(
 ) -> int:
     """Step the active copies ``lo`` to ``hi - 1`` for ``n_steps`` physics steps each.
 
-    ``rows`` is :attr:`StepCore.rows`, ``obs`` :attr:`StepCore.observations`. Returns how
+    ``rows`` is ``StepCore.rows``, ``obs`` ``StepCore.observations``. Returns how
     many of the copies hit a physics error, so the caller's common path (none did) costs no
     array operation.
     """
@@ -414,8 +414,8 @@ class StepCore:
     lets a :class:`~pvf_gym.envs.threads.ThreadChooser` pick between one thread and one per
     core (at most one per copy) by timing the steps.
 
-    The state of a step is two arrays: :attr:`rows` (n, :func:`row_width`) float64, the
-    ``C_*`` columns, and :attr:`observations` (2, n, OBS_SIZE) float32, the observation of
+    The state of a step is two arrays: ``rows`` (n, :func:`row_width`) float64, the
+    ``C_*`` columns, and ``observations`` (2, n, OBS_SIZE) float32, the observation of
     the last step and the last good one. ``actions``, ``obs`` and ``rewards`` are views of
     them.
     """
@@ -482,7 +482,7 @@ class StepCore:
 
     # ------------------------------------------------------------------ steps
     def step(self, n_steps: int, active: NDArray[np.bool_] | None = None) -> NDArray[np.intp]:
-        """Step the active copies (all by default) on the actions in :attr:`actions`.
+        """Step the active copies (all by default) on the actions in ``actions``.
 
         Returns the indices of the copies that hit a physics error; those were restarted
         from home and report it (see :func:`recover_row`).

@@ -25,8 +25,6 @@ from __future__ import annotations
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from typing import Any, NamedTuple
 
-Getter = Callable[[Any], Any]
-
 _MISSING = object()
 
 
@@ -43,7 +41,7 @@ class LazyInfo(dict):  # type: ignore[type-arg]
 
     def __init__(
         self,
-        getters: Mapping[str, Getter],
+        getters: Mapping[str, Callable[[Any], Any]],
         whole: Callable[[Any], dict[str, Any]],
         snapshot: Any,
     ) -> None:
@@ -191,7 +189,7 @@ class InfoBuilders(NamedTuple):
     """How an info is computed from its snapshot: one getter per key, and every key at once
     (what :class:`LazyInfo` takes after its snapshot)."""
 
-    getters: dict[str, Getter]
+    getters: dict[str, Callable[[Any], Any]]
     whole: Callable[[Any], dict[str, Any]]
 
 
