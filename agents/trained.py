@@ -37,11 +37,11 @@ from numpy.typing import NDArray
 
 from agents.body import BodyOperator
 from agents.limits import LimitRows, Limits
-from agents.numpy_policy import NumpyActor, actor_from_model, read_actor
 from agents.person import PersonParams
 from pvf_gym import files
 from pvf_gym.benchmark.operator import BoundOperator, EnvFacts
 from pvf_gym.conventions import DEFAULT_MAX_FORCE, OBS_FORCE
+from pvf_gym.numpy_policy import NumpyActor, actor_from_model, read_actor
 from pvf_gym.paths import asset_path
 
 FORMAT_VERSION = 1
@@ -101,7 +101,7 @@ The batched benchmark must write the same bytes at any batch size, so a row's ac
 not depend on how many rows come with it. torch's float32 kernels, and the BLAS under
 numpy, choose their blocking by the shape of the batch and the row's place in it (torch
 2.13: ``model.predict`` on n rows differed from n one-row calls by 6e-8 to 2e-6). The
-policies now run in :mod:`agents.numpy_policy`, which computes every row alone with the
+policies now run in :mod:`pvf_gym.numpy_policy`, which computes every row alone with the
 same operations, so a row's bits depend on nothing else and a block is only a bound on
 the work of one call (no padding rows).
 """
@@ -159,7 +159,7 @@ class TrainedOperator(BoundOperator):
     exactly as ``VecNormalize`` did during evaluation.
 
     ``model`` is an SB3 model, whose actor is exported to numpy here, or an exported
-    :class:`~agents.numpy_policy.NumpyActor` (what :func:`load` reads, without torch); the
+    :class:`~pvf_gym.numpy_policy.NumpyActor` (what :func:`load` reads, without torch); the
     policy runs in numpy either way.
 
     It is also a batch operator (:class:`~pvf_gym.benchmark.operator.BatchOperator`):
@@ -222,7 +222,7 @@ class TrainedOperator(BoundOperator):
         """The deterministic actions for (n, 15) observations, as (n, 3) float32 in [-1, 1].
 
         The policy runs on blocks of at most :data:`INFERENCE_ROWS` rows, each row alone
-        (:mod:`agents.numpy_policy`), so row k's action does not depend on n or on the other rows.
+        (:mod:`pvf_gym.numpy_policy`), so row k's action does not depend on n or on the other rows.
         """
         x = self.normalize(_rows(obs))
         n = len(x)
@@ -384,7 +384,7 @@ def load(
     :class:`~agents.body.BodyOperator` acting through that body, on the scenes it was
     trained on; one trained under a person's limits (``limits``) as a
     :class:`LimitedOperator` that applies them; others as a :class:`TrainedOperator`.
-    The policy's actor is read from the zip into numpy (:mod:`agents.numpy_policy`): loading
+    The policy's actor is read from the zip into numpy (:mod:`pvf_gym.numpy_policy`): loading
     and acting import neither torch nor stable-baselines3, and ``device`` is unused.
 
     Raises ``FileNotFoundError`` or ``ValueError`` naming the missing or bad file (see

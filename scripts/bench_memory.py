@@ -6,7 +6,7 @@ Runs ``pvf benchmark``'s default design (``--users`` people and the two shipped 
 operators, 2 tasks × 3 modes × ``--episodes``) on ``--workers`` local workers at the
 default batch, into a temporary folder, and prints the wall time and the largest peak RSS
 (``VmHWM``) of a worker, read from ``/proc`` while they run (``bench_benchmark.PeakRss``).
-The trained operators act in numpy (``agents.numpy_policy``), so no worker imports torch.
+The trained operators act in numpy (``pvf_gym.numpy_policy``), so no worker imports torch.
 """
 
 from __future__ import annotations

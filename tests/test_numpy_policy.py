@@ -15,9 +15,9 @@ import agents
 import pvf_gym
 from agents import trained
 from agents.body import BodyOperator
-from agents.numpy_policy import NumpyActor, actor_from_model, read_actor
 from pvf_gym.benchmark import run_episode
 from pvf_gym.benchmark.operator import bind_operator
+from pvf_gym.numpy_policy import NumpyActor, actor_from_model, read_actor
 
 SHIPPED = tuple(agents.available())
 
@@ -144,7 +144,7 @@ def test_actor_layers_follow_the_state_dict() -> None:
         "mlp_extractor.policy_net.0.weight": w1, "mlp_extractor.policy_net.0.bias": b1,
         "action_net.weight": w2, "action_net.bias": b2,
     }  # fmt: skip
-    from agents.numpy_policy import actor_from_state
+    from pvf_gym.numpy_policy import actor_from_state
 
     actor = actor_from_state(state, "ppo", "Tanh", -np.ones(2), np.ones(2))
     assert isinstance(actor, NumpyActor) and actor.sizes == (2, 1, 2)
