@@ -175,10 +175,11 @@ def test_compiled_method_equals_its_numpy_reference(name: str, extra: dict, n: i
         xd = rng.normal(size=3) * 0.2
         x_r, f_h = rng.normal(size=3) * 0.3, rng.normal(size=3) * 15.0 * (t % 5 != 0)
         q, w = np.zeros(n), np.zeros(n)
+        s_dot, jac_vm = rng.normal(size=n) * 0.3, rng.normal(size=(n, 3))
         compiled.weigh(CODES[name], params, fast, t == 0, DT, maha, eps_sq, phases, xd, x_r, f_h,
-                       q, w)  # fmt: skip
+                       s_dot, jac_vm, q, w)  # fmt: skip
         q_ref, w_ref = reference_weigh(CODES[name], params, ref, t == 0, DT, maha, eps_sq, phases, xd,
-                                       x_r, f_h)  # fmt: skip
+                                       x_r, f_h, s_dot, jac_vm)  # fmt: skip
         np.testing.assert_allclose(q, q_ref, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(w, w_ref, rtol=1e-12, atol=1e-12)
         np.testing.assert_allclose(fast, ref, rtol=1e-12, atol=1e-12)

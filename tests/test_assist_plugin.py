@@ -107,7 +107,8 @@ def test_a_plugin_is_available_and_equals_its_reference(installed_plugin: Path) 
         # Strided columns, as the kernel passes them.
         cols = np.zeros((n, 2))
         q, w = cols[:, 0], cols[:, 1]
-        compiled.weigh(PLUGIN, params, fast, t == 0, 0.002, maha, eps_sq, phases, xd, xd, xd, q, w)
+        compiled.weigh(PLUGIN, params, fast, t == 0, 0.002, maha, eps_sq, phases, xd, xd, xd,
+                       phases, np.zeros((n, 3)), q, w)  # fmt: skip
         q_ref, w_ref = reference_weigh(PLUGIN, params, ref, t == 0, 0.002, maha, eps_sq, phases, xd)
         np.testing.assert_allclose(q, q_ref, rtol=1e-12, atol=1e-15)
         np.testing.assert_allclose(w, w_ref, rtol=1e-12, atol=1e-15)
@@ -116,7 +117,7 @@ def test_a_plugin_is_available_and_equals_its_reference(installed_plugin: Path) 
     maha = np.array([0.5, 2.0, 4.0])
     q, w = np.zeros(n), np.zeros(n)
     compiled.weigh(PLUGIN, params, fast, True, 0.002, maha, maha, maha, np.zeros(3), np.zeros(3),
-                   np.zeros(3), q, w)  # fmt: skip
+                   np.zeros(3), maha, np.zeros((n, 3)), q, w)  # fmt: skip
     p = np.exp(-0.5 * maha) / np.exp(-0.5 * maha).sum()
     np.testing.assert_allclose(q, p, rtol=1e-12)
     np.testing.assert_allclose(w, 0.6 * p, rtol=1e-12)

@@ -9,7 +9,9 @@ Built-in methods, one module each, compiled into the physics loop:
 * :mod:`~pvf_gym.assist.blend`: policy blending with goal inference (Dragan & Srinivasa
   2013; Javdani et al. 2015);
 * :mod:`~pvf_gym.assist.confidence`: the paper's p with the stiffness scaled by the
-  recognition confidence 1 − H(p)/log N.
+  recognition confidence 1 − H(p)/log N;
+* :mod:`~pvf_gym.assist.learned`: a policy trained with stable-baselines3 against people
+  sets the arbitration at the operator rate (``pvf train-method``).
 
 :func:`resolve` turns the env's ``assistance_method`` (a registered name or
 ``MODULE:FACTORY``) and ``assistance_params`` into an :class:`AssistanceChoice`;
@@ -32,13 +34,14 @@ from typing import Any
 
 import numpy as np
 
-from pvf_gym.assist import blend, confidence, escape, hard, paper, plugins
+from pvf_gym.assist import blend, confidence, escape, hard, learned, paper, plugins
 from pvf_gym.assist.base import (
     BLEND,
     CONFIDENCE,
     ESCAPE,
     EXTERNAL,
     HARD,
+    LEARNED,
     PAPER,
     PLUGIN,
     FloatArray,
@@ -53,6 +56,7 @@ _BUILTIN: dict[str, tuple[int, ModuleType]] = {
     "escape": (ESCAPE, escape),
     "blend": (BLEND, blend),
     "confidence": (CONFIDENCE, confidence),
+    "learned": (LEARNED, learned),
 }
 _USER: dict[str, Callable[..., PythonMethod]] = {}
 
@@ -88,13 +92,16 @@ class AssistanceChoice:
         return self.python is None
 
     def pack(
-        self, lengths: FloatArray, ends: FloatArray | None = None, wrist_damping: float = 1.0
-    ) -> FloatArray:
+        self, lengths: FloatArray, ends: FloatArray | None = None, wrist_damping: float = 1.0,
+        operator_ticks: int = 1,
+    ) -> FloatArray:  # fmt: skip
         """The float parameter array the compiled tick reads; ``lengths`` (N,) the guides' m.
 
         ``ends`` (N, 3), the guides' end points (zeros if not given), and ``wrist_damping``,
         the controller's b_w in N·s/m, are for ``blend``'s goal inference alone
-        (:func:`pvf_gym.assist.blend.pack`); every other method packs from ``lengths``.
+        (:func:`pvf_gym.assist.blend.pack`); ``operator_ticks``, the control ticks per
+        operator step (the env's ``frame_skip``), for ``learned``'s operator rate alone
+        (:func:`pvf_gym.assist.learned.pack`); every other method packs from ``lengths``.
         """
         if self.python is not None:
             return np.zeros(0)
@@ -102,6 +109,8 @@ class AssistanceChoice:
         if code == BLEND:
             goals = np.zeros((len(lengths), 3)) if ends is None else ends
             packed = blend.pack(self.params, lengths, goals, wrist_damping)
+        elif code == LEARNED:
+            packed = learned.pack(self.params, lengths, operator_ticks)
         else:
             packed = np.asarray(module.pack(self.params, lengths), dtype=float)
         if code == PLUGIN:

@@ -25,7 +25,7 @@ from numpy.typing import ArrayLike, NDArray
 
 FloatArray = NDArray[np.float64]
 
-PAPER, HARD, ESCAPE, BLEND, CONFIDENCE = 0, 1, 2, 3, 4
+PAPER, HARD, ESCAPE, BLEND, CONFIDENCE, LEARNED = 0, 1, 2, 3, 4, 5
 """Codes of the built-in methods (``ControllerState.mode[M_METHOD]``)."""
 EXTERNAL = 99
 """Code of a Python method: it wrote q into ``state[:N]`` and w into ``state[N:2N]``."""

@@ -11,7 +11,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-from pvf_gym.assist import base, blend, confidence, escape, hard, paper
+from pvf_gym.assist import base, blend, confidence, escape, hard, learned, paper
 from pvf_gym.jit import void_caller
 
 _call_plugin = void_caller("ppppppppiid")
@@ -22,14 +22,17 @@ _call_plugin = void_caller("ppppppppiid")
 def weigh(
     code: int, params: np.ndarray, state: np.ndarray, fresh: bool, dt: float,
     maha: np.ndarray, eps_sq: np.ndarray, phases: np.ndarray, xd: np.ndarray,
-    x_r: np.ndarray, f_h: np.ndarray, q: np.ndarray, w: np.ndarray,
+    x_r: np.ndarray, f_h: np.ndarray, s_dot: np.ndarray, jac_vm: np.ndarray, q: np.ndarray,
+    w: np.ndarray,
 ) -> None:  # fmt: skip
     """Write the intent estimate ``q`` and the weights asked for ``w`` (N,); advance ``state``.
 
     ``maha`` the squared Mahalanobis distances of eq. (22), ``eps_sq`` the squared distances
     to the carts, ``phases`` the carts' phases the guides were evaluated at, ``xd`` the
-    wrist velocity, ``x_r`` its position and ``f_h`` the operator's force on it; all (N,)
-    but ``xd``, ``x_r`` and ``f_h`` (3,). A plug-in sees the tick without ``x_r`` and ``f_h``.
+    wrist velocity, ``x_r`` its position, ``f_h`` the operator's force on it, ``s_dot`` the
+    carts' phase velocities and ``jac_vm`` (N, 3) the rails' tangents; all (N,) but ``xd``,
+    ``x_r`` and ``f_h`` (3,). A plug-in sees the tick without ``x_r``, ``f_h``, ``s_dot``
+    and ``jac_vm``.
     """
     if code == base.PAPER:
         paper.step(maha, q, w)
@@ -41,6 +44,8 @@ def weigh(
         blend.step(params, state, fresh, dt, eps_sq, phases, xd, x_r, f_h, q, w)
     elif code == base.CONFIDENCE:
         confidence.step(params, maha, q, w)
+    elif code == base.LEARNED:
+        learned.step(params, state, fresh, dt, maha, eps_sq, phases, s_dot, jac_vm, xd, x_r, f_h, q, w)
     elif code == base.EXTERNAL:
         n = q.shape[0]
         for i in range(n):

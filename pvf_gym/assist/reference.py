@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from pvf_gym.assist import base, blend, confidence, escape, hard, paper, plugins
+from pvf_gym.assist import base, blend, confidence, escape, hard, learned, paper, plugins
 from pvf_gym.assist.base import FloatArray
 
 
@@ -17,13 +17,17 @@ def reference_weigh(
     code: int, params: FloatArray, state: FloatArray, fresh: bool, dt: float,
     maha: FloatArray, eps_sq: FloatArray, phases: FloatArray, xd: FloatArray,
     x_r: FloatArray | None = None, f_h: FloatArray | None = None,
+    s_dot: FloatArray | None = None, jac_vm: FloatArray | None = None,
 ) -> tuple[FloatArray, FloatArray]:  # fmt: skip
     """(q, w) of the method ``code``; advances ``state`` in place, as :func:`pvf_gym.assist.compiled.weigh`.
 
-    ``x_r`` and ``f_h`` (3,), the wrist position and the operator's force, default to zeros.
+    ``x_r`` and ``f_h`` (3,), the wrist position and the operator's force, ``s_dot`` (N,)
+    the carts' phase velocities and ``jac_vm`` (N, 3) the rails' tangents default to zeros.
     """
     x_r = np.zeros(3) if x_r is None else x_r
     f_h = np.zeros(3) if f_h is None else f_h
+    s_dot = np.zeros(len(maha)) if s_dot is None else s_dot
+    jac_vm = np.zeros((len(maha), 3)) if jac_vm is None else jac_vm
     if code == base.PAPER:
         return paper.reference(maha)
     if code == base.HARD:
@@ -34,6 +38,8 @@ def reference_weigh(
         return blend.reference(eps_sq, phases, xd, params, state, fresh, dt, x_r, f_h)
     if code == base.CONFIDENCE:
         return confidence.reference(maha, params)
+    if code == base.LEARNED:
+        return learned.reference(maha, eps_sq, phases, s_dot, jac_vm, xd, x_r, f_h, params, state, fresh, dt)
     if code == base.EXTERNAL:
         n = len(maha)
         return state[:n].copy(), state[n : 2 * n].copy()

@@ -120,7 +120,8 @@ class ParallelGuideController:
     called by :meth:`tick` before the kernel, which then takes its q and w as they are.
     ``guide_lengths`` (N,) are the guides' lengths in m, which ``blend`` needs (default 1),
     and ``guide_ends`` (N, 3) their end points, its goals when it reads a push's direction
-    (``blend?inference=push``; default zeros).
+    (``blend?inference=push``; default zeros). ``operator_ticks`` is the number of ticks
+    per operator step (the env's ``frame_skip``), the rate ``learned`` sets its arbitration at.
 
     With ``frozen_phases`` the carts stay where they start (ṡ = 0, so ẋ_vm = 0): the
     "virtual mechanisms with fixed positions" of Section V.A, for stability studies.
@@ -148,6 +149,7 @@ class ParallelGuideController:
         method_params: Mapping[str, Any] | None = None,
         guide_lengths: FloatArray | None = None,
         guide_ends: FloatArray | None = None,
+        operator_ticks: int = 1,
     ) -> None:
         if n_guides < 1:
             raise ValueError(f"n_guides={n_guides} must be >= 1")
@@ -181,7 +183,8 @@ class ParallelGuideController:
         self.state = ControllerState(
             np.zeros(n_guides), np.zeros(n_guides), np.zeros(1),
             np.zeros(ifc.N_MODE, dtype=np.int64), np.zeros(nv), np.eye(3),
-            self.method.pack(lengths, self._checked_ends(guide_ends, n_guides), g.wrist_damping),
+            self.method.pack(lengths, self._checked_ends(guide_ends, n_guides), g.wrist_damping,
+                             operator_ticks),
             np.zeros(self.method.state_size(n_guides)),
         )  # fmt: skip
         self.state.mode[ifc.M_METHOD] = self.method.code

@@ -153,8 +153,8 @@ def tick(
     fresh = state.mode[ifc.M_FRESH] != 0
     weigh(
         method, state.method_params, state.method_state, fresh, params.dt, og[:, ifc.G_MAHA],
-        og[:, ifc.G_EPS_SQ], og[:, ifc.G_PHASE], xd, x_r, robot.f_h, og[:, ifc.G_P],
-        og[:, ifc.G_W],
+        og[:, ifc.G_EPS_SQ], og[:, ifc.G_PHASE], xd, x_r, robot.f_h, og[:, ifc.G_SDOT], jac_vm,
+        og[:, ifc.G_P], og[:, ifc.G_W],
     )  # fmt: skip
     charge = params.energy_tank and not fresh
     d_phi = 0.0

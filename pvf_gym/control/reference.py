@@ -86,7 +86,7 @@ def reference_tick(
     mode = int(state.mode[ifc.M_MODE])
     p, w_method = reference_weigh(
         method, state.method_params, state.method_state, fresh, p_.dt, maha, eps_sq, s, xd_r,
-        x_r, robot.f_h,
+        x_r, robot.f_h, s_dot, J_vm,
     )  # fmt: skip
     target = target_weights(mode, int(state.mode[ifc.M_ACTIVE]), w_method)
     d_phi = 0.0

@@ -283,6 +283,7 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
             guide_lengths=np.array([np.linalg.norm(np.diff(r, axis=0), axis=1).sum()
                                     for r in self._rails]),
             guide_ends=np.array([r[-1] for r in self._rails]),
+            operator_ticks=cfg.physics.frame_skip,
         )  # fmt: skip
 
     def _bind_buffers(self) -> None:
