@@ -12,7 +12,7 @@ if not any(os.environ.get(v) for v in ("MUJOCO_GL", "DISPLAY", "WAYLAND_DISPLAY"
     os.environ["MUJOCO_GL"] = "egl"
 
 from pvf_gym import __version__  # noqa: E402
-from pvf_gym.cli import benchmark, demo, demos, guides, operators, scene, sweep, train  # noqa: E402
+from pvf_gym.cli import benchmark, demo, demos, guides, operators, scene, sweep, train, train_method  # noqa: E402
 from pvf_gym.cli.help_text import show_defaults  # noqa: E402
 
 
@@ -31,6 +31,7 @@ def build_parser() -> argparse.ArgumentParser:
     scene.add_parser(sub)
     sweep.add_parser(sub)
     train.add_parser(sub)
+    train_method.add_parser(sub)
     from pvf_gym.cli import compare, play, stability
 
     compare.add_parser(sub)
