@@ -188,16 +188,31 @@ def observation(
     return np.concatenate([np.concatenate(head), np.ravel(guides)])
 
 
+def unpack_policy(params: FloatArray) -> tuple[int, FloatArray, FloatArray]:
+    """(activation code, layer sizes, packed layers) from the packed parameters of ``drive="policy"``."""
+    n_sizes = int(params[P_SIZES])
+    start = P_SIZES + 1
+    return int(params[P_ACTIVATION]), params[start : start + n_sizes], params[start + n_sizes :]
+
+
 def policy_action(activation: int, sizes: FloatArray, packed: FloatArray, obs: FloatArray) -> FloatArray:
     """θ: the MLP's mean action on ``obs`` rounded to float32 (as SB3 feeds it), clipped to
-    [−1, 1] (as ``predict`` clips it); plain numpy products, the reference of ``_forward``."""
+    [−1, 1] (as ``predict`` clips it); numpy's reference of ``_forward``.
+
+    Each layer sums its inputs' rows in input order, as ``_forward`` does, so the two agree
+    to the last bits: a BLAS product would sum in another order, and with the policy's
+    gains that difference reached the torque at 1e-11.
+    """
     h = obs.astype(np.float32).astype(np.float64)
     at = 0
     n_layers = len(sizes) - 1
     for layer in range(n_layers):
         n_in, n_out = int(sizes[layer]), int(sizes[layer + 1])
         w = packed[at : at + n_in * n_out].reshape(n_in, n_out)
-        h = h @ w + packed[at + n_in * n_out : at + n_in * n_out + n_out]
+        acc = np.zeros(n_out)
+        for j in range(n_in):
+            acc += w[j] * h[j]
+        h = acc + packed[at + n_in * n_out : at + n_in * n_out + n_out]
         if layer < n_layers - 1:
             h = np.tanh(h) if activation == 0 else np.maximum(h, 0.0)
         at += n_in * n_out + n_out
@@ -219,10 +234,7 @@ def reference(
     if params[P_DRIVE] == 1.0:
         state[S_THETA:S_INPUT] = 0.0 if fresh else state[S_INPUT:S_OBS]
     elif tick > 0 and (tick - 1) % int(params[P_TICKS]) == 0:
-        n_sizes = int(params[P_SIZES])
-        sizes = params[P_SIZES + 1 : P_SIZES + 1 + n_sizes]
-        packed = params[P_SIZES + 1 + n_sizes :]
-        state[S_THETA:S_INPUT] = policy_action(int(params[P_ACTIVATION]), sizes, packed, state[S_OBS:])
+        state[S_THETA:S_INPUT] = policy_action(*unpack_policy(params), state[S_OBS:])
     theta = state[S_THETA:S_INPUT]
     cue = cues(eps_sq, phases, s_dot, jac_vm, xd, f_h)
     state[S_OBS:] = observation(x_r, state[S_START : S_START + 3], xd, f_h, tick * dt, maha, cue)
