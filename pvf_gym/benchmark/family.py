@@ -11,7 +11,9 @@ scene: the scenes are paired on seeds. :func:`write_family` then joins them:
 * ``family.md`` / ``family.json``: per arm (a mode, or "multi" with a method) the pooled
   measures and each scene's success, and a mixed model per measure with the scene as a
   random factor, ``y ~ arm + (1 | scene_seed)`` (statsmodels' MixedLM, REML, reference
-  "single"): the arms' effects over the family, not over one scene's accidents.
+  "single"): the arms' effects over the family, not over one scene's accidents; and, with
+  several methods, every pair of methods compared in "multi" over all scenes at once
+  (:func:`family_methods`), paired on (scene, user, task, episode).
 """
 
 from __future__ import annotations
@@ -24,9 +26,11 @@ from typing import Any
 
 import numpy as np
 
+from pvf_gym.benchmark.leaderboard import method_comparison_markdown
 from pvf_gym.benchmark.measures import COLUMNS
 from pvf_gym.benchmark.mixed import not_estimable
 from pvf_gym.benchmark.results import read_episodes
+from pvf_gym.benchmark.stats import compare_methods, methods_in
 from pvf_gym.files import atomic_write, write_json_atomic
 
 SCENE_SEED_FORMS = "N, A-B (A <= B) or A,B,C"
@@ -168,15 +172,36 @@ def summarise_family(rows: Sequence[Mapping[str, Any]]) -> dict[str, Any]:
     return arms
 
 
+POOLED_TASK = "all scenes"
+"""The task label of the family's pooled method comparison."""
+
+
+def family_methods(rows: Sequence[Mapping[str, Any]], seed: int = 0) -> dict[str, Any] | None:
+    """Every pair of methods in "multi" over the whole family (None with fewer than two).
+
+    The benchmark's own paired comparison (:func:`pvf_gym.benchmark.stats.compare_methods`:
+    Wilcoxon signed-rank or McNemar, a bootstrap CI of the mean difference, Holm over the
+    pairs) on one pooled task: a pair is one (scene, user, task, episode) under two
+    methods, which share its seed, so scenes, people and tasks are paired, not pooled apart.
+    """
+    pooled = [{**r, "user": f"{r['scene_seed']}/{r['user']}/{r['task']}", "task": POOLED_TASK}
+              for r in rows if r["mode"] == "multi"]  # fmt: skip
+    if len(methods_in(pooled)) < 2:
+        return None
+    return compare_methods(pooled, seed=seed)
+
+
 def _arm_order(arm: str) -> tuple[int, str]:
     order = {"none": 0, "single": 1}
     return (order.get(arm, 2), arm)
 
 
 def family_markdown(
-    env_id: str, summary: Mapping[str, Any], models: Mapping[str, Any], command: str | None
-) -> str:
-    """``family.md``: the pooled table, each scene's success, the mixed models."""
+    env_id: str, summary: Mapping[str, Any], models: Mapping[str, Any], command: str | None,
+    methods: Mapping[str, Any] | None = None,
+) -> str:  # fmt: skip
+    """``family.md``: the pooled table, each scene's success, the mixed models, and the
+    methods' pairwise comparison over all scenes when there are several methods."""
     arms = list(summary)
     seeds = sorted({int(s) for a in summary.values() for s in a["success_by_scene"]})
     lines = [f"# {env_id}: {len(seeds)} scenes (scene_seed {_seed_text(seeds)})", ""]
@@ -203,6 +228,8 @@ def family_markdown(
                  f"p = {e['p_value']:.3g}" for arm, e in fit["effects"].items()]  # fmt: skip
         note = f" ({'; '.join(fit['notes'])})" if fit["notes"] else ""
         lines.append(f"- {measure}: " + "; ".join(parts) + note)
+    if methods is not None:
+        lines += ["", "#" + method_comparison_markdown(methods).rstrip()]
     return "\n".join(lines) + "\n"
 
 
@@ -234,9 +261,11 @@ def write_family(
     rows = family_rows(folders)
     summary = summarise_family(rows)
     models = {m: fit_family(rows, m) for m in FAMILY_MEASURES}
+    methods = family_methods(rows)
     write_json_atomic(out / "family.json", {"env_id": env_id, "arms": summary, "mixed_models": models,
-                                            "model": "y ~ arm + (1 | scene_seed), MixedLM, REML"})  # fmt: skip
-    markdown = family_markdown(env_id, summary, models, command)
+                                            "model": "y ~ arm + (1 | scene_seed), MixedLM, REML",
+                                            "methods_pairwise": methods})  # fmt: skip
+    markdown = family_markdown(env_id, summary, models, command, methods)
     with atomic_write(out / "family.md") as fh:
         fh.write(markdown)
     return markdown
