@@ -58,6 +58,7 @@ import numpy as np
 from numba import njit
 
 from pvf_gym.assist.base import FloatArray
+from pvf_gym.assist.paper import normalise_logits
 
 DEFAULTS: dict[str, float | str] = {"beta": 50.0, "arbitration": "timid", "ramp": 0.5,
                                     "inference": "path"}  # fmt: skip
@@ -211,14 +212,9 @@ def step(
             q[i] = logit
             if logit > top:
                 top = logit
-    total = 0.0
-    for i in range(n):
-        g = np.exp(q[i] - top)
-        q[i] = g
-        total += g
+    normalise_logits(q, top)
     best = 0.0
     for i in range(n):
-        q[i] = q[i] / total
         if q[i] > best:
             best = q[i]
     c = 1.0 if n == 1 else (best - 1.0 / n) / (1.0 - 1.0 / n)

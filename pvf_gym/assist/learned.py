@@ -49,6 +49,7 @@ import numpy as np
 from numba import njit
 
 from pvf_gym.assist.base import FloatArray
+from pvf_gym.assist.paper import normalise_logits
 from pvf_gym.numpy_policy import ACTIVATIONS, _forward, read_actor
 from pvf_gym.paths import asset_path
 
@@ -305,15 +306,10 @@ def step(
         q[i] = logit
         if logit > top:
             top = logit
-    total = 0.0
-    for i in range(n):
-        g = np.exp(q[i] - top)
-        q[i] = g
-        total += g
+    normalise_logits(q, top)
     alpha = 1.0 + state[S_THETA + N_CUES]
     alpha = 0.0 if alpha < 0.0 else (1.0 if alpha > 1.0 else alpha)
     for i in range(n):
-        q[i] = q[i] / total
         w[i] = alpha * q[i]
     # The observation of this tick, for the next operator step.
     i1 = 0

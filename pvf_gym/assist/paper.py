@@ -65,6 +65,19 @@ def softmax_into(maha: np.ndarray, q: np.ndarray) -> None:
 
 
 @njit(cache=True, error_model="numpy")
+def normalise_logits(q: np.ndarray, top: float) -> None:
+    """q ← exp(q − top) / Σ exp(q − top) in place: the softmax of logits whose largest is
+    ``top`` (subtracted first, so no exp overflows), shared by the methods with logits."""
+    total = 0.0
+    for i in range(q.shape[0]):
+        g = np.exp(q[i] - top)
+        q[i] = g
+        total += g
+    for i in range(q.shape[0]):
+        q[i] = q[i] / total
+
+
+@njit(cache=True, error_model="numpy")
 def step(maha: np.ndarray, q: np.ndarray, w: np.ndarray) -> None:
     """One compiled tick: q = w = p."""
     softmax_into(maha, q)
