@@ -119,6 +119,7 @@ class ArbitrationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def reset(
         self, *, seed: int | None = None, options: dict[str, Any] | None = None
     ) -> tuple[NDArray[np.float32], dict[str, Any]]:
+        """Draw a scene, a person and a seed; the observation is the reset tick's."""
         super().reset(seed=seed)
         scene = self.scene_seeds[int(self.np_random.integers(len(self.scene_seeds)))]
         self._env = self._scene(scene)
@@ -135,6 +136,8 @@ class ArbitrationEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]]):
     def step(
         self, action: NDArray[np.float32]
     ) -> tuple[NDArray[np.float32], float, bool, bool, dict[str, Any]]:
+        """θ for one operator step; the person acts, the env steps. At the end, ``info``
+        holds the episode's ``episode_measures`` (success, time, error, effort)."""
         assert self._env is not None and self._person is not None
         learned.set_input(self._method_state(), np.asarray(action, dtype=np.float64))
         force = self._person(self._obs, self._info)

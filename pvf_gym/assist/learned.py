@@ -35,7 +35,7 @@ when it drives.
 energy tank like any method's (``pvf_gym.control.tank``), and the method adds no force.
 
 State: [ticks since reset, x_r at the reset (3), θ held (6), θ written by a trainer (6),
-the last tick's observation (:data:`N_OBS`)]. Packed parameters: [frame_skip, drive,
+the last tick's observation (``N_OBS``)]. Packed parameters: [frame_skip, drive,
 activation, number of layer sizes S, the S sizes, the layers as ``numpy_policy`` packs them].
 """
 
@@ -179,7 +179,7 @@ def observation(
     x_r: FloatArray, start: FloatArray, xd: FloatArray, f_h: FloatArray, t: float,
     maha: FloatArray, cue: FloatArray,
 ) -> FloatArray:  # fmt: skip
-    """The policy's input (:data:`N_OBS`,): wrist velocity, displacement since the reset,
+    """The policy's input (``N_OBS``,): wrist velocity, displacement since the reset,
     F_h / :data:`FORCE_UNIT`, t, 1/N, then per top guide p, min(m, cap)/cap and its cues."""
     n = len(maha)
     p = np.exp(-0.5 * (maha - maha.min()))
@@ -343,7 +343,7 @@ def step(
 
 
 def set_input(state: FloatArray, theta: FloatArray) -> None:
-    """Write θ (:data:`N_ACTION`,) for the coming operator step (``drive="external"``)."""
+    """Write θ (``N_ACTION``,) for the coming operator step (``drive="external"``)."""
     state[S_INPUT:S_OBS] = np.clip(theta, -1.0, 1.0)
 
 
