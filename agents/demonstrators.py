@@ -34,7 +34,14 @@ import numpy as np
 
 import pvf_gym
 from agents.person import Range, make_person
-from agents.teacher import START_NOISE, clean_demo, demo_set, demo_tasks, scene_task_guides
+from agents.teacher import (
+    START_NOISE,
+    DemonstrationError,
+    clean_demo,
+    demo_set,
+    demo_tasks,
+    scene_task_guides,
+)
 from pvf_gym.guides import DemoSet, GuideLibrary
 from pvf_gym.guides.learn import learn_library
 
@@ -84,7 +91,10 @@ def record_demonstrations(
         while kept < per_task:
             attempts += 1
             if attempts > 5 * per_task:
-                raise RuntimeError(f"the demonstrators failed too often on task {task!r}")
+                raise DemonstrationError(
+                    f"the demonstrators failed too often on task {task!r} (more than "
+                    f"{5 * per_task} attempts for {per_task} clean demos)"
+                )
             person_index = kept // per_person
             person = make_person(seed=[seed, person_index], env=env, change_of_mind=0.0,
                                  name=f"demonstrator{person_index}", ranges=ranges)  # fmt: skip

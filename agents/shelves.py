@@ -21,6 +21,7 @@ from pathlib import Path
 from typing import Any
 
 from agents.demonstrators import DEMONSTRATOR_SEED, record_demonstrations
+from agents.teacher import DemonstrationError
 from pvf_gym.guides import learn_library, save_demos
 from pvf_gym.scene.generate import SceneError
 
@@ -45,7 +46,7 @@ def people_guides(xml_file: Path, folder: Path, demos_per_task: int) -> dict[str
                               per_person=1)  # fmt: skip
         demos = record_demonstrations(per_task=demos_per_task, seed=DEMONSTRATOR_SEED,
                                       xml_file=xml_file)  # fmt: skip
-    except RuntimeError as exc:  # too many failed attempts at one task: no scene for people
+    except DemonstrationError as exc:  # no scene for people
         raise SceneError(f"{xml_file.name}: {exc}") from exc
     save_demos(folder / "demos.npz", demos.trajectories, demos.dt, tasks=demos.tasks,
                meta=demos.meta)  # fmt: skip

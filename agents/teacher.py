@@ -42,6 +42,14 @@ START_NOISE = 0.02
 """Joint noise at the start of each demo, rad (about ±2 cm at the wrist)."""
 
 
+class DemonstrationError(RuntimeError):
+    """The demonstrators failed one task of the scene too often to give its demos.
+
+    A property of the scene (a goal they cannot reach cleanly), not a bug: ``pvf demos
+    record`` reports it in one line, and the generated scenes draw another layout.
+    """
+
+
 def scene_task_guides(xml_file: str | os.PathLike[str] | None = None) -> SplineGuides:
     """Straight rails from the home wrist position to each of the scene's goal sites.
 
@@ -127,7 +135,7 @@ def record_demonstrations(
         while kept < per_task:
             attempts += 1
             if attempts > 5 * per_task:
-                raise RuntimeError(f"teacher failed too often on task {task!r}")
+                raise DemonstrationError(f"the teacher failed too often on task {task!r}")
             params = HumanParams(**{k: float(rng.uniform(*r)) for k, r in TEACHER_RANGES.items()})
             teacher = ScriptedHuman(params, dt=dt, name="teacher")
             demo = clean_demo(env, teacher, task, int(rng.integers(2**31)))

@@ -9,6 +9,7 @@ import pytest
 
 from pvf_gym.cli import main
 from pvf_gym.guides import GuideLibrary, load_demos
+from pvf_gym.paths import asset_path
 from pvf_gym.scene import CupboardScene
 
 
@@ -16,8 +17,8 @@ def test_record_then_learn_gives_task_named_guides(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     demos_path = tmp_path / "demos.npz"
-    assert main(["demos", "record", "--per-task", "3", "--seed", "1", "--out", str(demos_path),
-                 "--csv", str(tmp_path / "csv")]) == 0  # fmt: skip
+    assert main(["demos", "record", "--demonstrators", "teacher", "--per-task", "3", "--seed", "1",
+                 "--out", str(demos_path), "--csv", str(tmp_path / "csv")]) == 0  # fmt: skip
     demos = load_demos(demos_path)
     assert len(demos) == 6 and sorted(set(demos.tasks)) == ["lower", "upper"]
     assert demos.dt == pytest.approx(0.002)  # logged at the 500 Hz control rate
@@ -41,6 +42,39 @@ def test_record_then_learn_gives_task_named_guides(
     assert lib_path.with_suffix(".png").stat().st_size > 10_000
 
 
+def test_people_demonstrate_by_default_each_person_per_task_as_asked(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """The default demonstrators are the shipped demos' people: the same first demos, bit for bit."""
+    demos_path = tmp_path / "demos.npz"
+    assert main(["demos", "record", "--per-task", "3", "--out", str(demos_path)]) == 0
+    assert "(recorded by people)" in capsys.readouterr().out
+    demos = load_demos(demos_path)
+    assert demos.dt == pytest.approx(0.02)  # the people act at the env's 50 Hz
+    assert sorted(demos.tasks) == ["lower"] * 3 + ["upper"] * 3
+    who = demos.meta["demonstrators"]
+    assert who[:3] == ["demonstrator0", "demonstrator0", "demonstrator1"], who
+    shipped = load_demos(asset_path("cupboard_demos.npz"))
+    for task in ("lower", "upper"):
+        ours = [t for t, k in zip(demos.trajectories, demos.tasks, strict=True) if k == task]
+        theirs = [t for t, k in zip(shipped.trajectories, shipped.tasks, strict=True) if k == task]
+        for a, b in zip(ours, theirs[:3], strict=True):
+            np.testing.assert_array_equal(a, b)
+
+
+def test_demos_record_rejects_bad_flags_in_one_line(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    out = tmp_path / "d.npz"
+    with pytest.raises(SystemExit, match="--per-person must be >= 1, got 0"):
+        main(["demos", "record", "--per-person", "0", "--out", str(out)])
+    assert main(["demos", "record", "--demonstrators", "teacher", "--per-person", "2",
+                 "--out", str(out)]) == 2  # fmt: skip
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--per-person is for --demonstrators people" in err, err
+    assert not out.exists()  # nothing written
+
+
 def test_learn_rejects_bad_input_before_working(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -62,7 +96,6 @@ def test_learn_rejects_bad_input_before_working(
 
 
 def test_shipped_library_is_regenerated_from_the_shipped_demos(tmp_path: Path) -> None:
-    from pvf_gym.paths import asset_path
 
     out = tmp_path / "again.npz"
     assert main(["guides", "learn", str(asset_path("cupboard_demos.npz")), "--out", str(out)]) == 0
