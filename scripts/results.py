@@ -123,6 +123,7 @@ RESULTS: tuple[Result, ...] = (
                             "--episodes", "2", "--budget", "30", "--workers", "2",
                             "--out", f"{_runs('calibration')}/refit.json")),
     Result("people_guides", ("python", "scripts/make_scene_guides.py", "cupboard", "fork")),
+    Result("people_demonstrators", ("python", "scripts/compare_demonstrators.py")),
     Result("people_diagnosis", ("python", "scripts/diagnose_capture.py", "--users", "8",
                                 "--episodes", "5", "--workers", "2")),
     Result("reliance_sweep", ("python", "scripts/sweep_reliance.py", "--reliance", "0,0.5,1",
