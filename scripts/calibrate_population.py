@@ -61,7 +61,7 @@ import shutil
 import sys
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from multiprocessing import get_context
 from pathlib import Path
 from typing import Any
@@ -177,10 +177,27 @@ def _user_episodes(job: tuple[dict[str, Any], str, int, int, int]) -> list[tuple
 class _Fit:
     """What both fits share: the worker pool, the loss against the paper and the log."""
 
-    pool: Any
-    history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]]
+    initializer: Callable[[], None] | None = None
+    """Run in each worker process when it starts (the scripted fit pins its threads there)."""
 
-    def log(self, params: dict[str, float], fitted: dict[tuple[str, str], float], digits: int) -> float:
+    def __init__(
+        self,
+        users: int,
+        episodes: int,
+        workers: int,
+        guides: str | None = None,
+        demos_per_task: int = DEMOS_PER_TASK,
+    ) -> None:
+        self.users, self.episodes, self.guides = users, episodes, guides
+        self.demos_per_task = demos_per_task
+        self.pool: Any = (
+            get_context("spawn").Pool(workers, type(self).initializer) if workers > 1 else None
+        )
+        self.history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]] = []
+
+    def log(
+        self, params: dict[str, float], fitted: dict[tuple[str, str], float], digits: int
+    ) -> float:
         """The relative squared error of ``fitted`` against ``TARGETS``, logged and printed."""
         loss = float(sum(((fitted[k] - v) / v) ** 2 for k, v in TARGETS.items()))
         self.history.append((params, fitted, loss))
@@ -203,18 +220,7 @@ class Evaluator(_Fit):
     objective jump whenever a share crossed one user's draw, and leave rare styles out.
     """
 
-    def __init__(
-        self,
-        users: int,
-        episodes: int,
-        workers: int,
-        guides: str | None = None,
-        demos_per_task: int = DEMOS_PER_TASK,
-    ) -> None:
-        self.users, self.episodes, self.guides = users, episodes, guides
-        self.demos_per_task = demos_per_task
-        self.pool = get_context("spawn").Pool(workers, _init_worker) if workers > 1 else None
-        self.history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]] = []
+    initializer = staticmethod(_init_worker)
 
     def means(self, spec: PopulationSpec) -> dict[tuple[str, str], float]:
         """Mean time and error per shelf, over users and episodes, weighted by style share."""
@@ -327,10 +333,7 @@ class PeopleEvaluator(_Fit):
         guides: str | None = None,
         demos_per_task: int = DEMOS_PER_TASK,
     ) -> None:
-        self.users, self.episodes, self.guides = users, episodes, guides
-        self.demos_per_task = demos_per_task
-        self.pool = get_context("spawn").Pool(workers) if workers > 1 else None
-        self.history: list[tuple[dict[str, float], dict[tuple[str, str], float], float]] = []
+        super().__init__(users, episodes, workers, guides, demos_per_task)
         self.worlds = Path(tempfile.mkdtemp(prefix="pvf_calibration_"))
 
     def world(self, ranges: dict[str, tuple[float, float]]) -> str:
