@@ -157,7 +157,10 @@ RESULTS: tuple[Result, ...] = (
     Result("bench_vector", ("python", "scripts/bench_vector.py")),
     Result("bench_methods", ("python", "scripts/bench_methods.py")),
     Result("bench_scale", ("python", "scripts/bench_scale.py", "--users", "20", "--episodes", "20")),
-    Result("bench_benchmark", ("python", "scripts/bench_benchmark.py", "--study")),
+    Result("bench_benchmark", ("python", "scripts/bench_benchmark.py", "--study", "--backends",
+                                 "local")),
+    Result("bench_study_1e5", ("python", "scripts/bench_benchmark.py", "--study", "--episodes",
+                               "100000", "--repeats", "1", "--backends", "local")),
     Result("bench_study", ("python", "scripts/bench_benchmark.py", "--study", "--repeats", "1")),
 )
 BY_NAME = {r.name: r for r in RESULTS}
