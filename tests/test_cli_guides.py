@@ -66,8 +66,9 @@ def test_demos_record_rejects_bad_flags_in_one_line(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
     out = tmp_path / "d.npz"
-    with pytest.raises(SystemExit, match="--per-person must be >= 1, got 0"):
-        main(["demos", "record", "--per-person", "0", "--out", str(out)])
+    assert main(["demos", "record", "--per-person", "0", "--out", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--per-person must be >= 1, got 0" in err, err
     assert main(["demos", "record", "--demonstrators", "teacher", "--per-person", "2",
                  "--out", str(out)]) == 2  # fmt: skip
     err = capsys.readouterr().err
@@ -91,8 +92,9 @@ def test_learn_rejects_bad_input_before_working(
     with pytest.raises(SystemExit) as exc:
         main(["guides", "learn", str(tmp_path), "--units", "inch"])
     assert exc.value.code == 2 and "invalid choice: 'inch'" in capsys.readouterr().err
-    with pytest.raises(SystemExit, match="--per-task must be >= 1"):
-        main(["demos", "record", "--per-task", "0", "--out", str(tmp_path / "d.npz")])
+    assert main(["demos", "record", "--per-task", "0", "--out", str(tmp_path / "d.npz")]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "--per-task must be >= 1, got 0" in err, err
 
 
 def test_shipped_library_is_regenerated_from_the_shipped_demos(tmp_path: Path) -> None:

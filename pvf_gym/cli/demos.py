@@ -77,8 +77,9 @@ def record(args: argparse.Namespace) -> int:
     for flag in ("per_task", "per_person"):
         value = getattr(args, flag)
         if value is not None and value < 1:
-            raise SystemExit(f"pvf demos record: --{flag.replace('_', '-')} must be >= 1, "
-                             f"got {value}")  # fmt: skip
+            name = flag.replace("_", "-")
+            print(f"pvf demos record: --{name} must be >= 1, got {value}", file=sys.stderr)
+            return 2
     from agents.teacher import DemonstrationError
 
     try:
