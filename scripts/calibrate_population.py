@@ -325,16 +325,8 @@ def _person_episodes(
 class PeopleEvaluator(_Fit):
     """Mean time and error per shelf and mode of ``users`` people, with every evaluation logged."""
 
-    def __init__(
-        self,
-        users: int,
-        episodes: int,
-        workers: int,
-        guides: str | None = None,
-        demos_per_task: int = DEMOS_PER_TASK,
-    ) -> None:
-        super().__init__(users, episodes, workers, guides, demos_per_task)
-        self.worlds = Path(tempfile.mkdtemp(prefix="pvf_calibration_"))
+    worlds: Path | None = None
+    """The folder of the re-taught worlds, made at the first one."""
 
     def world(self, ranges: dict[str, tuple[float, float]]) -> str:
         """The guide library the evaluation uses: ``--guides``, else one taught by ``ranges``.
@@ -347,12 +339,15 @@ class PeopleEvaluator(_Fit):
         if self.guides is not None:
             return self.guides
         library = task_guides(record_demonstrations(self.demos_per_task, ranges=ranges))
+        if self.worlds is None:
+            self.worlds = Path(tempfile.mkdtemp(prefix="pvf_calibration_"))
         return str(library.save(self.worlds / f"world_{len(self.history)}.npz"))
 
     def close(self) -> None:
         """Stop the worker processes and delete the re-taught worlds."""
         super().close()
-        shutil.rmtree(self.worlds, ignore_errors=True)
+        if self.worlds is not None:
+            shutil.rmtree(self.worlds, ignore_errors=True)
 
     def means(
         self, ranges: dict[str, tuple[float, float]], modes: tuple[str, ...] = ("none",)
