@@ -31,6 +31,13 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
   moves the robot's apparent mass along the plan, ``internal_model`` × Λ ẍ_plan
   (:func:`internal_model_force`; Shadmehr & Mussa-Ivaldi, J. Neurosci. 1994): people who
   have practised a load move it without the lag and overshoot of a bare impedance.
+* **Guidance takes the turns.** A guiding fixture is stiff across its path and compliant
+  along it, so in an assisted episode (``info["assistance"]`` other than "none": the
+  person is told the condition, as the paper's users knew the mode of a trial) the person
+  leaves the force that turns the load to it and pushes only the part of Λ ẍ along their
+  motion, and plans the reach for that part (:func:`force_to_give`). Unassisted, the force
+  that bends the route around the furniture is theirs, and it is what limits their speed:
+  this is why the paper's users were faster with guides.
 * **Delay.** Muscle viscoelasticity acts at once; everything voluntary sees the world
   ``delay`` late (visual feedback, 100-200 ms): the start of the reach, yielding to the
   guide, the decision to correct, and acting on a change of mind.
@@ -461,16 +468,40 @@ def minimum_jerk_duration(length: float, speed: float) -> float:
     return max(length / speed, MIN_DURATION)
 
 
-def peak_feedforward(plan: PlannedPath, inertia: FloatArray, fraction: float, dt: float) -> float:
-    """The largest internal-model force (:func:`internal_model_force`) along ``plan``, N.
+def force_to_give(
+    force: FloatArray, plan_velocity: FloatArray, guided: bool | NDArray[np.bool_]
+) -> FloatArray:
+    """The part of the internal-model ``force`` (..., 3) the person pushes themselves, N.
+
+    Unguided, all of it. Guided (``guided``, per row), only its component along the planned
+    motion ``plan_velocity`` (..., 3): a guiding virtual fixture is compliant along its
+    path and stiff across it (the paper, Section II), so its spring supplies the force
+    normal to the motion, the one that turns the load, and the person the force along it,
+    as a cobot's virtual surfaces bear the constraint forces while its operator supplies
+    the motive force (Peshkin, Colgate et al., IEEE Trans. Robot. Autom. 2001). Where the
+    plan is at rest (no direction) the force is left whole. Elementwise, per row exact.
+    """
+    speed = norm3(plan_velocity)
+    moving = speed > 1e-9
+    along = plan_velocity / np.where(moving, speed, 1.0)[..., None]
+    tangential = dot3(force, along)[..., None] * along
+    keep = np.asarray(guided, dtype=np.bool_) & moving
+    return np.where(keep[..., None], tangential, force)
+
+
+def peak_feedforward(
+    plan: PlannedPath, inertia: FloatArray, fraction: float, dt: float, guided: bool = False
+) -> float:
+    """The largest internal-model force the person gives along ``plan``, N.
 
     The plan is sampled at the operator's steps and its acceleration taken as the person's
-    plan table takes it (:func:`agents.planning.tabulated_acceleration`).
+    plan table takes it (:func:`agents.planning.tabulated_acceleration`); ``guided``: only
+    the part left to the person under a guide (:func:`force_to_give`).
     """
     times = plan.start_time + np.arange(0.0, plan.duration + dt, dt)
     _, velocity = plan.at_many(times)
     force = internal_model_force(inertia, fraction, tabulated_acceleration(velocity, dt))
-    return float(np.max(norm3(force)))
+    return float(np.max(norm3(force_to_give(force, velocity, guided))))
 
 
 def affordable_duration(duration: float, peak_force: float, limit: float) -> float:
@@ -495,8 +526,11 @@ def affordable_plan(
     p: PersonParams,
     inertia: FloatArray,
     dt: float,
+    guided: bool = False,
 ) -> PlannedPath:
     """The minimum-jerk plan along ``via``, slowed until its planned force is affordable.
+
+    ``guided``: the force is the part a guide leaves to the person (:func:`force_to_give`).
 
     :func:`affordable_duration` is exact for a smooth path; the plan's path is a polyline of
     dense samples seen at the operator's steps, so its sampled peak scales only nearly as
@@ -505,7 +539,7 @@ def affordable_plan(
     """
     plan = PlannedPath(via, duration, start_time)
     for _ in range(AFFORD_ROUNDS):
-        peak = peak_feedforward(plan, inertia, p.internal_model, dt)
+        peak = peak_feedforward(plan, inertia, p.internal_model, dt, guided)
         if peak <= 1.01 * p.comfort_force:
             break
         plan = PlannedPath(via, affordable_duration(plan.duration, peak, p.comfort_force), start_time)
@@ -672,6 +706,7 @@ class Person(BoundOperator):
         self._final = np.full(n, -1, dtype=np.int64)
         self._final_goal = np.zeros((n, 3))
         self._intent_goal = np.zeros((n, 3))
+        self._guided = np.zeros(n, dtype=np.bool_)
         self._switch_ready = np.full(n, math.inf)
         self._corrections = np.zeros(n, dtype=np.int64)
         self._offset = np.zeros((n, 3))
@@ -712,8 +747,13 @@ class Person(BoundOperator):
         self._changes[k] = bool(rng.uniform() < self.params.change_of_mind)
         self._switch_fraction[k] = float(rng.uniform(*SWITCH_WINDOW))
 
-    def _start(self, k: int, obs: FloatArray, task: str | None) -> None:
-        """Row ``k``'s first step of an episode: the intent, the first plan, the change of mind."""
+    def _start(self, k: int, obs: FloatArray, task: str | None, assistance: str | None) -> None:
+        """Row ``k``'s first step of an episode: the intent, the first plan, the change of mind.
+
+        ``assistance`` is the episode's mode as the info tells it (None: not told, taken as
+        unassisted); any mode but "none" is guided (:func:`force_to_give`).
+        """
+        self._guided[k] = assistance not in (None, "none")
         goal = obs[OBS_GOAL]
         if task not in self.goals:
             task = min(self.goals, key=lambda t: float(np.linalg.norm(self.goals[t] - goal)))
@@ -811,7 +851,9 @@ class Person(BoundOperator):
         p = self.params
         try:
             duration = minimum_jerk_duration(length, p.speed)
-            plan = affordable_plan(via, duration, start_time, p, self.load_inertia, self.dt)
+            plan = affordable_plan(
+                via, duration, start_time, p, self.load_inertia, self.dt, bool(self._guided[k])
+            )
         except ValueError as exc:
             name = self.tasks[int(self._intent[k])] if self._intent[k] >= 0 else "its goal"
             raise ValueError(
@@ -828,7 +870,7 @@ class Person(BoundOperator):
         """The action for one env: :meth:`act_batch` of a batch of one row."""
         self._check_bound()
         self._check_single("__call__")
-        infos = {"task": np.array([info.get("task")], dtype=object)}
+        infos = {key: np.array([info.get(key)], dtype=object) for key in ("task", "assistance")}
         return self.act_batch(np.asarray(obs)[None], infos)[0]
 
     def _check_bound(self) -> None:
@@ -841,8 +883,8 @@ class Person(BoundOperator):
     def act_batch(self, obs: NDArray[np.float32], infos: dict[str, Any]) -> NDArray[np.float32]:
         """The (n, 3) actions of the n rows for their (n, obs_dim) observations.
 
-        ``infos`` is a vector env's info (``infos["task"][k]``, masked by ``infos["_task"]``
-        if present). Each row: the voluntary part (start, change of mind, corrections,
+        ``infos`` is a vector env's info (``infos["task"][k]`` and ``infos["assistance"][k]``,
+        masked by ``infos["_task"]`` and ``infos["_assistance"]`` if present). Each row: the voluntary part (start, change of mind, corrections,
         giving way) on the observation a delay ago, the impedance on the current one.
         Elementwise over the rows, so row k's action depends on row k alone.
         """
@@ -858,7 +900,7 @@ class Person(BoundOperator):
             for k in np.flatnonzero(~self._started).tolist():
                 ring[self._ring_base[k] : self._ring_base[k] + self.delay_steps + 1] = now[k]
                 self._slot[k] = self._ring_base[k]
-                self._start(k, now[k], _row_task(infos, k))
+                self._start(k, now[k], _row_text(infos, "task", k), _row_text(infos, "assistance", k))
             self._all_started = True
         ring[self._slot] = now
         self._slot = self._ring_next[self._slot]
@@ -882,7 +924,11 @@ class Person(BoundOperator):
         target = give_target(felt, plan[:, 0:3], seen_wrist, p.reliance, agreement)
         self._offset = yield_step(self._offset, target, self.dt)
         self._planned_point = plan[:, 3:6] + self._offset
-        feedforward = internal_model_force(self.load_inertia, p.internal_model, plan[:, 9:12])
+        feedforward = force_to_give(
+            internal_model_force(self.load_inertia, p.internal_model, plan[:, 9:12]),
+            plan[:, 6:9],
+            self._guided,
+        )
         force = arm_force(p, self._planned_point, plan[:, 6:9], now[:, OBS_WRIST],
                           now[:, OBS_VELOCITY], felt, agreement, self._noise_flat[self._cursor],
                           feedforward)  # fmt: skip
@@ -953,15 +999,15 @@ class Person(BoundOperator):
         return asdict(self.params)
 
 
-def _row_task(infos: Mapping[str, Any], k: int) -> str | None:
-    """Row ``k``'s task in a vector env's info, or None where the info has none."""
-    tasks = infos.get("task")
-    if tasks is None:
+def _row_text(infos: Mapping[str, Any], key: str, k: int) -> str | None:
+    """Row ``k``'s ``key`` (a text: the task, the mode) in a vector env's info, or None."""
+    values = infos.get(key)
+    if values is None:
         return None
-    present = infos.get("_task")
+    present = infos.get(f"_{key}")
     if present is not None and not bool(present[k]):
         return None
-    value = tasks[k]
+    value = values[k]
     return value if isinstance(value, str) else None
 
 

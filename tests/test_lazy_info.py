@@ -202,3 +202,24 @@ def test_the_vector_info_read_late_equals_sync_vector_env() -> None:
                 np.testing.assert_array_equal(mine, value, err_msg=key)
     native.close()
     sync.close()
+
+
+def test_info_tells_the_episode_assistance_mode_single_and_vector() -> None:
+    """``info["assistance"]`` is the mode the reset chose, after reset and every step, in
+    the single env and per copy in the native vector env (with its ``_assistance`` mask)."""
+    env = gym.make(pvf_gym.ENV_ID)
+    vec = gym.make_vec(pvf_gym.ENV_ID, num_envs=3)
+    try:
+        for mode in ("none", "single", "multi"):
+            _, info = env.reset(seed=1, options={"assistance": mode})
+            assert info["assistance"] == mode
+            *_, info = env.step(np.zeros(3, np.float32))
+            assert info["assistance"] == mode and dict(info)["assistance"] == mode
+        modes = ["multi", "none", "single"]
+        _, infos = vec.reset(seed=1, options={"assistance": modes})
+        assert list(infos["assistance"]) == modes and infos["_assistance"].all()
+        *_, infos = vec.step(np.zeros((3, 3), np.float32))
+        assert list(infos["assistance"]) == modes
+    finally:
+        env.close()
+        vec.close()

@@ -6,7 +6,9 @@
   and no angular one.
 * :func:`internal_model_force`, :func:`tabulated_acceleration` and
   :func:`affordable_duration` against hand arithmetic; a stretched plan's planned force
-  peaks at the comfort force.
+  peaks at the comfort force; :func:`force_to_give` by hand.
+* A person told the episode is guided plans the same route faster: the guide takes the
+  force that turns the load, and only the force along the way limits the plan.
 * In the env, in "none": people with an internal model stop at the goal where the same
   people with a bare impedance overshoot it.
 """
@@ -26,8 +28,10 @@ from agents.person import (
     PersonParams,
     affordable_duration,
     affordable_plan,
+    force_to_give,
     internal_model_force,
     make_person,
+    minimum_jerk_duration,
     peak_feedforward,
 )
 from agents.planning import PlannedPath, tabulated_acceleration
@@ -136,3 +140,54 @@ def test_internal_model_force_of_a_row_is_its_own_bits_in_any_batch() -> None:
     batch = internal_model_force(lam, 0.85, acc)
     for k in (0, 3, 17, 499):
         assert np.array_equal(batch[k], internal_model_force(lam, 0.85, acc[k : k + 1])[0])
+
+
+def test_force_to_give_leaves_the_normal_part_to_a_guide_by_hand() -> None:
+    """Guided rows push only the component along the planned motion; unguided rows and rows
+    at rest push the whole force."""
+    force = np.array([[3.0, 4.0, 5.0], [3.0, 4.0, 5.0], [3.0, 4.0, 5.0], [1.0, -2.0, 2.0]])
+    velocity = np.array([[0.0, 2.0, 0.0], [0.0, 2.0, 0.0], [0.0, 0.0, 0.0], [1.0, 1.0, 0.0]])
+    guided = np.array([True, False, True, True])
+    given = force_to_give(force, velocity, guided)
+    np.testing.assert_allclose(given[0], [0.0, 4.0, 0.0], atol=1e-15)
+    np.testing.assert_array_equal(given[1], force[1])
+    np.testing.assert_array_equal(given[2], force[2])  # no motion, no direction to keep
+    # (1, -2, 2)·(1, 1, 0)/√2 = -1/√2 along (1, 1, 0)/√2: (-0.5, -0.5, 0).
+    np.testing.assert_allclose(given[3], [-0.5, -0.5, 0.0], atol=1e-15)
+
+
+def _first_plan(env: Any, person: Any, seed: int, mode: str, drop: bool = False) -> Any:
+    obs, info = env.reset(seed=seed, options={"assistance": mode, "task": "upper"})
+    person.reset(seed)
+    if drop:
+        info = {k: v for k, v in info.items() if k != "assistance"}
+    person(obs, info)
+    return person._plan_list[0], person._vias[0].copy()
+
+
+def test_a_guided_person_plans_for_the_force_along_the_way_only() -> None:
+    """The same person and seed: unassisted, the plan is slowed until the whole feedforward
+    is within the comfort force (the turn into the shelf decides it); told the episode is
+    guided, the plan is slowed only for the force along it, so it is faster, and its own
+    tangential peak is within the comfort force while the whole force is not. A person not
+    told the mode (no ``assistance`` in the info) plans as unassisted."""
+    env = gym.make(pvf_gym.ENV_ID)
+    try:
+        person = make_person(seed=[7001, 2], change_of_mind=0.0, comfort_force=22.0, speed=0.35)
+        person.bind(env)
+        lam, dt, fraction = person.load_inertia, env.unwrapped.dt, person.params.internal_model
+        alone, via_alone = _first_plan(env, person, 5, "none")
+        guided, via_guided = _first_plan(env, person, 5, "single")
+        multi, _ = _first_plan(env, person, 5, "multi")
+        untold, _ = _first_plan(env, person, 5, "single", drop=True)
+    finally:
+        env.close()
+    np.testing.assert_array_equal(via_alone, via_guided)  # the same route, only its timing
+    length = float(np.sum(np.linalg.norm(np.diff(via_alone, axis=0), axis=1)))
+    assert alone.duration > 1.2 * minimum_jerk_duration(length, person.params.speed)
+    assert peak_feedforward(alone, lam, fraction, dt) <= 1.01 * 22.0
+    assert guided.duration < 0.9 * alone.duration
+    assert peak_feedforward(guided, lam, fraction, dt, guided=True) <= 1.01 * 22.0
+    assert peak_feedforward(guided, lam, fraction, dt) > 1.1 * 22.0
+    assert multi.duration == guided.duration
+    assert untold.duration == alone.duration

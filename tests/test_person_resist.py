@@ -103,9 +103,10 @@ def test_parameters_are_drawn_by_name() -> None:
 
 
 def test_co_contraction_frees_people_the_other_shelf_s_guide_holds() -> None:
-    """On the shipped cupboard's upper shelf in "multi", the first two default users (the
-    largest route bows) with their drawn co-contraction reach the goal more often than the
-    same people with none (c = 1), whom the wider lower guide holds."""
+    """On the shipped cupboard's upper shelf in "multi", the first four default users with
+    their drawn co-contraction reach the goal more often than the same people with none
+    (c = 1), whom the wider lower guide holds (74 against 70 of 80 episodes when written;
+    guided people reach faster, and the first two alone no longer tell them apart)."""
     from dataclasses import replace
 
     from agents.person import Person, make_people
@@ -116,7 +117,7 @@ def test_co_contraction_frees_people_the_other_shelf_s_guide_holds() -> None:
     wins = {}
     for label in ("drawn", "none"):
         wins[label] = 0
-        for person in make_people(2):
+        for person in make_people(4):
             if label == "none":
                 person = Person(replace(person.params, cocontraction=1.0), habit=person.habit,
                                 name=person.name)  # fmt: skip

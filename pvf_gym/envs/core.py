@@ -139,8 +139,9 @@ class Simulated(Protocol):
         """The copy's bound kernel arguments for episodes of ``task``."""
         ...
 
-    def episode_start(self) -> tuple[str, NDArray[np.float64], bool, int]:
-        """The episode its last reset began: task, goal, contact at the start, warning count."""
+    def episode_start(self) -> tuple[str, NDArray[np.float64], bool, int, str]:
+        """The episode its last reset began: task, goal, contact at the start, warning count,
+        assistance mode."""
         ...
 
     def simulate_in_python(self, force: NDArray[np.float64]) -> tuple[int, bool, int]:
@@ -330,7 +331,8 @@ def recover_row(
 
 
 def _columns(n_guides: int) -> dict[str, tuple[str, int, int]]:
-    """Each info key's kind and columns of a row (``"task"`` and ``"warning"`` are not in it).
+    """Each info key's kind and columns of a row (``"task"``, ``"assistance"`` and
+    ``"warning"`` are not in it).
 
     Kinds: ``"vector"`` an array of the columns ``[a, b)``, ``"float"``, ``"flag"`` (bool)
     and ``"count"`` (int) the value of column ``a``.
@@ -340,6 +342,7 @@ def _columns(n_guides: int) -> dict[str, tuple[str, int, int]]:
     one = lambda kind, a: (kind, a, a + 1)  # noqa: E731
     return {
         "ee_position": vector(C_EE, 3), "goal_position": vector(C_GOAL, 3), "task": ("task", 0, 0),
+        "assistance": ("mode", 0, 0),
         "tracking_error": one("float", s + S_TRACKING), "collision": one("flag", C_COLLIDED),
         "n_collisions": one("count", C_N_COLLISIONS),
         "guide_probabilities": vector(C_GUIDES, g), "guide_weights": vector(C_GUIDES + g, g),
@@ -360,7 +363,7 @@ INFO_KEYS = tuple(_columns(1))
 
 _COPY_KINDS = {
     "vector": "row[{a}:{b}]", "float": "float(v[{a}])", "flag": "bool(v[{a}] != 0.0)",
-    "count": "int(v[{a}])", "task": "task", "warning": "text",
+    "count": "int(v[{a}])", "task": "task", "mode": "mode", "warning": "text",
 }  # fmt: skip
 """One copy's info value of each kind, from its row (``v``: the row, or its ``tolist()`` when
 every key is built): Python floats, bools and ints, as Gymnasium's MuJoCo envs give them,
@@ -370,30 +373,33 @@ change it; making the view costs what copying it would, the copy would add as mu
 _BATCH_KINDS = {
     "vector": "rows[:, {a}:{b}].copy()", "float": "rows[:, {a}].copy()",
     "flag": "rows[:, {a}] != 0.0", "count": "rows[:, {a}].astype(np.int64)", "task": "tasks",
-    "warning": "texts", "mask": "mask",
+    "mode": "modes", "warning": "texts", "mask": "mask",
 }  # fmt: skip
 """Every copy's info value of each kind: one contiguous array over the copies (Gymnasium's
 vector format), float64 for vectors and floats, bool for flags, int64 for counts, object
-for the two strings; ``"mask"`` is a ``_key`` entry of the vector format, the step's mask."""
+for the three strings; ``"mask"`` is a ``_key`` entry of the vector format, the step's mask."""
 
 
 def copy_info(n_guides: int) -> InfoBuilders:
-    """One copy's info from its snapshot ``(row, task, warning text)``."""
+    """One copy's info from its snapshot ``(row, task, assistance mode, warning text)``."""
     columns = _columns(n_guides).items()
     plan = [(key, _COPY_KINDS[kind].format(a=a, b=b)) for key, (kind, a, b) in columns]
     return compile_builders(
-        plan, "row, task, text = snap; v = row", "row, task, text = snap; v = row.tolist()", {}
+        plan,
+        "row, task, mode, text = snap; v = row",
+        "row, task, mode, text = snap; v = row.tolist()",
+        {},
     )
 
 
 def batch_info(n_guides: int, masks: bool) -> InfoBuilders:
-    """Every copy's info from the snapshot ``(rows, tasks, warning texts, mask)``; with
+    """Every copy's info from the snapshot ``(rows, tasks, modes, warning texts, mask)``; with
     ``masks``, each key followed by its ``_key`` mask, as Gymnasium's vector envs give it."""
     columns = _columns(n_guides).items()
     plan = [(key, _BATCH_KINDS[kind].format(a=a, b=b)) for key, (kind, a, b) in columns]
     if masks:
         plan = [e for p in plan for e in (p, (f"_{p[0]}", "mask"))]
-    prelude = "rows, tasks, texts, mask = snap"
+    prelude = "rows, tasks, modes, texts, mask = snap"
     return compile_builders(plan, prelude, prelude, {"np": np})
 
 
@@ -441,6 +447,7 @@ class StepCore:
         self.obs = self.observations[0]
         self.rewards = self.rows[:, C_REWARDS : C_REWARDS + N_REWARDS]
         self.task = np.full(n, tasks[0], dtype=object)
+        self.assistance = np.full(n, "none", dtype=object)
         self.warning_texts = np.full(n, "", dtype=object)
         self._copy_info = copy_info(self.n_guides)
         self._batch_info = batch_info(self.n_guides, masks=False)
@@ -470,12 +477,13 @@ class StepCore:
     # ------------------------------------------------------------------ episodes
     def begin(self, i: int) -> None:
         """Copy i was just reset: start its episode's counters on its state."""
-        task, goal, contact, warnings = self.copies[i].episode_start()
+        task, goal, contact, warnings, mode = self.copies[i].episode_start()
         item = self._items[task][i]
         self._current[i] = item
         if self._kernel is not None:
             self._batch[i] = item
         self.task[i] = task
+        self.assistance[i] = mode
         self.rows[i, C_GOAL : C_GOAL + 3] = goal
         self.warning_texts[i] = ""
         begin_row(i, item, contact, warnings, self.rows, self.observations)
@@ -563,7 +571,7 @@ class StepCore:
         """
         if i is None:
             return LazyInfo(*self._batch_info, self._batch_snapshot(None))
-        snapshot = (self.rows[i].copy(), self.task[i], self.warning_texts[i])
+        snapshot = (self.rows[i].copy(), self.task[i], self.assistance[i], self.warning_texts[i])
         return LazyInfo(*self._copy_info, snapshot)
 
     def info_with_masks(self, mask: NDArray[np.bool_]) -> LazyInfo:
@@ -572,13 +580,15 @@ class StepCore:
         return LazyInfo(*self._masked_info, self._batch_snapshot(mask))
 
     def _batch_snapshot(self, mask: NDArray[np.bool_] | None) -> tuple[Any, ...]:
-        return (self.rows.copy(), self.task.copy(), self.warning_texts.copy(), mask)
+        texts = self.warning_texts.copy()
+        return (self.rows.copy(), self.task.copy(), self.assistance.copy(), texts, mask)
 
     def copy_from(self, other: StepCore) -> None:
         """Take ``other``'s episode state (a core over copies built with the same kwargs)."""
         np.copyto(self.rows, other.rows)
         np.copyto(self.observations, other.observations)
         self.task[:] = other.task
+        self.assistance[:] = other.assistance
         self.warning_texts[:] = other.warning_texts
         self._all_active = bool(self.rows[:, C_ACTIVE].all())
         for i, task in enumerate(self.task):

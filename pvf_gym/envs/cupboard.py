@@ -154,7 +154,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
     ## Info
 
     Every step (and after `reset`): `ee_position` (3,), `goal_position` (3,), `task`
-    (str), `tracking_error` (m, distance from the wrist to the intended task's reference
+    (str), `assistance` (str: the episode's mode, as the experimenter tells a user the
+    condition of a trial), `tracking_error` (m, distance from the wrist to the intended task's reference
     path, identical in all modes), `collision` (bool: any cupboard contact during this
     step), `n_collisions` (int: collision events — transitions into contact, checked at
     500 Hz — since reset), `guide_probabilities` (N,) (the assistance method's intent
@@ -202,8 +203,8 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
 
     * v0: initial release. Since then, and still v0 (no release was published): the
       controller compensates g(q) only and is passive (rotational spring, self-motion and
-      wrist dampers, optional energy tank); `info` gained `energy`, `tank_energy` and
-      `guide_weights`; the mode became a reset option (`assistance`); assistance methods as
+      wrist dampers, optional energy tank); `info` gained `energy`, `tank_energy`,
+      `guide_weights` and `assistance`; the mode became a reset option (`assistance`); assistance methods as
       plug-ins (`assistance_method`, `assistance_params`, default `"paper"`); the default
       guides are learned from demonstrations by people of the person model (one world, as
       in the paper), no longer from a scripted teacher.
@@ -492,11 +493,12 @@ class CupboardEnv(gym.Env[NDArray[np.float32], NDArray[np.float32]], EzPickle):
         """
         return BatchItem(self._loop_args, self._observe_args[task], self.controller.outputs)
 
-    def episode_start(self) -> tuple[str, FloatArray, bool, int]:
-        """The episode the last reset began: task, goal, contact at the start, warning count."""
+    def episode_start(self) -> tuple[str, FloatArray, bool, int, str]:
+        """The episode the last reset began: task, goal, contact at the start, warning count,
+        assistance mode."""
         return (
             self._current_task, self._goal.copy(), bool(self._contact_state[0]),
-            self.scene.warning_count(),
+            self.scene.warning_count(), self.assistance,
         )  # fmt: skip
 
     def simulate_in_python(self, force: FloatArray) -> tuple[int, bool, int]:
