@@ -12,11 +12,10 @@ import pytest
 from pvf_gym.benchmark.sweep import grid_points, parameter_summaries, point_folder
 from pvf_gym.cli import main
 
-# The default population's user0 (the paper's protocol: no change of mind) reaches both
-# shelves in multi, so stiffer guides must hold the wrist closer. (The scripted population's
-# user0 neither co-contracts nor resists: with the people's guides the wider lower one holds
-# it on the way up, the longer the stiffer it is.)
-COMMON = ["--operators", "population", "--users", "1", "--episodes", "1", "--modes", "none,multi",
+# With the task's guide alone ("single") a stiffer guide must hold the wrist closer. (In
+# "multi" the default population's user0, guided and so faster, is held by the wider lower
+# guide on the way up at k = 1500: the sweep is checked where the physics has one answer.)
+COMMON = ["--operators", "population", "--users", "1", "--episodes", "1", "--modes", "none,single",
           "--workers", "1", "--no-progress"]  # fmt: skip
 SWEEP = ["sweep", "--param", "k=300,1500", "--param", "energy_tank=false,true", *COMMON]
 
@@ -53,11 +52,11 @@ def test_one_table_row_per_point_and_mode_and_one_figure_per_parameter(swept: Pa
         rows = list(csv.DictReader(fh))
     assert [(r["k"], r["energy_tank"], r["mode"]) for r in rows] == [
         (k, tank, mode) for k in ("300", "1500") for tank in ("false", "true")
-        for mode in ("none", "multi")
+        for mode in ("none", "single")
     ]  # fmt: skip
     assert all(r["n"] == "2" for r in rows), "1 user × 2 tasks × 1 episode per point and mode"
     by_k = {(r["k"], r["mode"]): float(r["tracking_error_cm_mean"]) for r in rows}
-    assert by_k[("1500", "multi")] < by_k[("300", "multi")], "stiffer guides hold the wrist closer"
+    assert by_k[("1500", "single")] < by_k[("300", "single")], "stiffer guides hold the wrist closer"
     assert by_k[("1500", "none")] == by_k[("300", "none")], "k does nothing without guides"
     assert "| k | energy_tank | mode | n |" in (swept / "sweep.md").read_text()
     for key in ("k", "energy_tank"):
@@ -74,9 +73,9 @@ def test_each_parameter_value_pools_the_points_that_have_it(swept: Path) -> None
         for value, summary in zip(["300", "1500"] if key == "k" else ["false", "true"], pooled,
                                   strict=True):  # fmt: skip
             sel = [float(r["effort_Ns_mean"]) for r in rows
-                   if r[column] == value and r["mode"] == "multi"]  # fmt: skip
-            assert summary["multi"]["effort_Ns"]["n"] == 4, "2 points × 2 episodes"
-            assert summary["multi"]["effort_Ns"]["mean"] == pytest.approx(np.mean(sel))
+                   if r[column] == value and r["mode"] == "single"]  # fmt: skip
+            assert summary["single"]["effort_Ns"]["n"] == 4, "2 points × 2 episodes"
+            assert summary["single"]["effort_Ns"]["mean"] == pytest.approx(np.mean(sel))
 
 
 def test_a_sweep_resumes_and_ends_with_the_same_bytes(swept: Path, tmp_path: Path) -> None:
