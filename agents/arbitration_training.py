@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from agents import arbitration
+from agents.training_config import provenance
 from pvf_gym.files import atomic_write
 
 MODEL_FILE = "arbitration.zip"
@@ -89,7 +90,7 @@ def train_method(config: MethodTraining, out: Path, command: Sequence[str] = ())
         "command": list(command), "algo": "ppo", "config": asdict(config),
         "reward": {"success_bonus": arbitration.SUCCESS_BONUS, "error_unit_m": arbitration.ERROR_UNIT,
                    "force_unit_N": arbitration.FORCE_UNIT},  # fmt: skip
-        "rollout_steps": n_steps, "curve": [], "stopped": "running",
+        "rollout_steps": n_steps, "provenance": provenance(), "curve": [], "stopped": "running",
     }
     start = time.monotonic()
 

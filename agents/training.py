@@ -15,7 +15,8 @@ A run folder (``--out DIR``) holds::
     vecnormalize.npz          the observation statistics the final model expects
 
 ``model.json`` records the exact ``pvf train`` command, seed, every choice made (env
-kwargs, episode length, network, hyperparameters, normalisation), library versions, the
+kwargs, episode length, network, hyperparameters, normalisation), library versions, each
+segment's commit, torch threads and cores (:func:`agents.training_config.provenance`), the
 wall time and a final evaluation on a fixed set of seeded episodes per task and
 assistance mode, so a shipped model can be reproduced and checked.
 
@@ -74,6 +75,7 @@ from agents.training_config import (
     TrainConfig,
     body_meta,
     limits_meta,
+    provenance,
     versions,
 )
 from agents.training_eval import (
@@ -342,6 +344,7 @@ def train(config: TrainConfig, resume_dir: Path | None = None) -> Path:
         "started_unix": round(start, 1),
         "from_timesteps": int(model.num_timesteps),
         "resumed_from": str(ckpt_path) if ckpt_path is not None else None,
+        **provenance(),
     }
     run_record = {
         "format_version": FORMAT_VERSION,

@@ -7,8 +7,11 @@ library versions and the env's facts the record holds.
 """
 
 
+import os
 import shlex
+import subprocess
 import sys
+from pathlib import Path
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -279,6 +282,31 @@ def versions() -> dict[str, str]:
         "numpy": np.__version__,
         "python": sys.version.split()[0],
     }
+
+
+def provenance() -> dict[str, Any]:
+    """Where a training segment ran: the code's commit, torch's threads and the machine's cores.
+
+    A learning curve depends on all three (the code, and torch's reductions, whose float
+    sums change with the thread count), so a record without them may not be reproducible:
+    the recorded ``ppo`` command did not reproduce its curve. ``commit`` is the checkout's
+    HEAD, with ``+changes`` if ``pvf_gym`` or ``agents`` differ from it, or None outside
+    a git checkout (an installed wheel).
+    """
+    import torch
+
+    root = Path(pvf_gym.__file__).resolve().parent.parent
+    commit: str | None = None
+    try:
+        head = subprocess.run(["git", "rev-parse", "HEAD"], cwd=root, text=True,
+                              capture_output=True, check=True).stdout.strip()  # fmt: skip
+        dirty = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no", "--",
+                                "pvf_gym", "agents"], cwd=root, text=True, capture_output=True,
+                               check=True).stdout.strip()  # fmt: skip
+        commit = f"{head}+changes" if dirty else head
+    except (OSError, subprocess.CalledProcessError):
+        commit = None
+    return {"commit": commit, "torch_threads": torch.get_num_threads(), "cpu_count": os.cpu_count()}
 
 
 

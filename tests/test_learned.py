@@ -200,6 +200,7 @@ def test_train_method_tiny_run_round_trips(tmp_path: Path, monkeypatch: pytest.M
     record = json.loads((out / "record.json").read_text())
     assert record["timesteps_done"] == 256 and record["stopped"] == "timesteps"
     assert record["config"]["scene_seeds"] == [0] and record["curve"][-1]["timesteps"] == 256
+    assert record["provenance"]["torch_threads"] >= 1 and record["provenance"]["commit"]
     from stable_baselines3 import PPO
 
     model = PPO.load(out / "arbitration.zip", device="cpu")

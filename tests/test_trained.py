@@ -47,6 +47,9 @@ def test_ppo_run_saves_resumes_and_loads(tmp_path: Path) -> None:
     meta = json.loads((out / META_FILE).read_text())
     assert meta["timesteps"] == 2048
     assert [s["from_timesteps"] for s in meta["segments"]] == [0, 1024]
+    for segment in meta["segments"]:  # what a curve depends on, recorded with it
+        assert re.fullmatch(r"[0-9a-f]{40}(\+changes)?", segment["commit"]), segment["commit"]
+        assert segment["torch_threads"] >= 1 and segment["cpu_count"] >= 1
     assert (out / "checkpoints" / "ckpt_2048_steps.zip").is_file()
     assert meta["command"].startswith("pvf train --algo ppo --assistance multi --timesteps 2048")
     assert meta["seed"] == 3 and meta["normalize"]["norm_obs"]
