@@ -191,3 +191,14 @@ def test_a_guided_person_plans_for_the_force_along_the_way_only() -> None:
     assert peak_feedforward(guided, lam, fraction, dt) > 1.1 * 22.0
     assert multi.duration == guided.duration
     assert untold.duration == alone.duration
+
+
+def test_force_to_give_of_a_row_is_its_own_bits_in_any_batch() -> None:
+    """Row k's share is the same bits alone and among 500 rows, guided or not."""
+    rng = np.random.default_rng(1)
+    force, velocity = rng.normal(size=(500, 3)), rng.normal(size=(500, 3))
+    guided = rng.uniform(size=500) < 0.5
+    batch = force_to_give(force, velocity, guided)
+    for k in (0, 3, 17, 499):
+        alone = force_to_give(force[k : k + 1], velocity[k : k + 1], guided[k : k + 1])[0]
+        assert np.array_equal(batch[k], alone)
