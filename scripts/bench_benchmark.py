@@ -54,10 +54,9 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from tqdm import tqdm
 
-from pvf_gym.benchmark.design import OperatorSpec, make_design
+from pvf_gym.benchmark.design import OperatorSpec, make_design, population_specs
 from pvf_gym.benchmark.runner import DEFAULT_BATCH, Job, check_env, run_jobs
 from pvf_gym.benchmark.worker import EpisodeFailure, EpisodeWorker, batch_order
-from pvf_gym.cli.benchmark import population_specs
 
 ROOT = Path(__file__).resolve().parent.parent
 sys.path[:0] = [str(ROOT / "scripts"), str(ROOT / "docs" / "tutorials")]

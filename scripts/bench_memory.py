@@ -23,13 +23,17 @@ os.environ.setdefault("OPENBLAS_NUM_THREADS", "1")
 
 from pvf_gym.benchmark.design import make_design
 from pvf_gym.benchmark.runner import DEFAULT_BATCH, Job, check_env, run_jobs
-from pvf_gym.cli.benchmark import DEFAULT_OPERATORS, operator_specs
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from bench_benchmark import MODES, PeakRss  # noqa: E402
 
 
 def main() -> None:
+    # Imported here, not above: each spawned worker re-imports this script, and the CLI
+    # would bring the report's plotting libraries into workers that `pvf benchmark`'s own
+    # workers do not load (pvf_gym.console).
+    from pvf_gym.cli.benchmark import DEFAULT_OPERATORS, operator_specs
+
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--users", type=int, default=4)
     parser.add_argument("--episodes", type=int, default=10)

@@ -19,9 +19,8 @@ import time
 from pathlib import Path
 
 from pvf_gym.benchmark.backends import connect_ray
-from pvf_gym.benchmark.design import make_design
+from pvf_gym.benchmark.design import make_design, population_specs
 from pvf_gym.benchmark.runner import Job, check_env, run_jobs
-from pvf_gym.cli.benchmark import population_specs
 
 
 def main() -> None:

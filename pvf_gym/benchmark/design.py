@@ -61,6 +61,31 @@ class OperatorSpec:
         return resolve_factory(self.factory)(**self.kwargs)
 
 
+POPULATION_FACTORY = "agents:population_member"
+"""The factory of ``--operators population``: one person of the default population."""
+SCRIPTED_FACTORY = "agents:scripted_member"
+"""The factory of ``--operators scripted``: one of the older scripted styles."""
+
+
+def population_specs(
+    users: int,
+    seed: int,
+    factory: str = POPULATION_FACTORY,
+    prefix: str = "user",
+    change_of_mind: float | None = None,
+) -> list[OperatorSpec]:
+    """The population: ``user0 .. user{users-1}`` (the scripted styles: ``scripted0 ..``).
+
+    ``change_of_mind`` (``--change-of-mind``, people only) becomes every person's factory
+    kwarg, so it is in each operator's spec in ``design.json``.
+    """
+    if users < 1:
+        raise ValueError(f"--users must be >= 1, got {users}")
+    extra = {} if change_of_mind is None else {"change_of_mind": float(change_of_mind)}
+    return [OperatorSpec(f"{prefix}{i}", factory, {"index": i, "n": users, "seed": seed, **extra})
+            for i in range(users)]  # fmt: skip
+
+
 def add_cwd_to_path() -> None:
     """Put the current folder first on ``sys.path``, as ``python -m`` does.
 

@@ -42,6 +42,6 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def main(argv: Sequence[str] | None = None) -> int:
-    """Entry point of the ``pvf`` console script."""
+    """The ``pvf`` command (the console script calls it through :mod:`pvf_gym.console`)."""
     args = build_parser().parse_args(argv)
     return int(args.func(args) or 0)

@@ -17,6 +17,8 @@ from pvf_gym import assist
 from pvf_gym.benchmark.backends import BackendError, import_ray
 from pvf_gym.benchmark.design import (
     DEFAULT_METHOD,
+    POPULATION_FACTORY,
+    SCRIPTED_FACTORY,
     EpisodeSpec,
     OperatorSpec,
     check_choices,
@@ -27,6 +29,7 @@ from pvf_gym.benchmark.design import (
     check_same_scene,
     make_design,
     nest_dotted,
+    population_specs,
     resolve_factory,
     scene_folders,
 )
@@ -213,29 +216,6 @@ def check_change_of_mind(value: float | None) -> float | None:
     if value is not None and not 0.0 <= value <= 1.0:
         raise ValueError(f"--change-of-mind {value!r} must be a probability in [0, 1]")
     return value
-
-
-POPULATION_FACTORY = "agents:population_member"
-SCRIPTED_FACTORY = "agents:scripted_member"
-
-
-def population_specs(
-    users: int,
-    seed: int,
-    factory: str = POPULATION_FACTORY,
-    prefix: str = "user",
-    change_of_mind: float | None = None,
-) -> list[OperatorSpec]:
-    """The population: ``user0 .. user{users-1}`` (the scripted styles: ``scripted0 ..``).
-
-    ``change_of_mind`` (``--change-of-mind``, people only) becomes every person's factory
-    kwarg, so it is in each operator's spec in ``design.json``.
-    """
-    if users < 1:
-        raise ValueError(f"--users must be >= 1, got {users}")
-    extra = {} if change_of_mind is None else {"change_of_mind": float(change_of_mind)}
-    return [OperatorSpec(f"{prefix}{i}", factory, {"index": i, "n": users, "seed": seed, **extra})
-            for i in range(users)]  # fmt: skip
 
 
 def factory_spec(entry: str) -> OperatorSpec:
