@@ -844,7 +844,7 @@ class Person(BoundOperator):
         """Row ``k``'s minimum-jerk plan along :meth:`via_points` at the person's speed.
 
         Slower if that speed would need more force than the person's comfort force to move
-        the load (:func:`affordable_plan`).
+        the load (:func:`affordable_plan`; in a guided episode, the force along the way only).
         """
         via = self.via_points(np.asarray(start, dtype=np.float64), goal, self._plan_rngs[k])
         length = float(np.sum(np.linalg.norm(np.diff(via, axis=0), axis=1)))
@@ -884,8 +884,9 @@ class Person(BoundOperator):
         """The (n, 3) actions of the n rows for their (n, obs_dim) observations.
 
         ``infos`` is a vector env's info (``infos["task"][k]`` and ``infos["assistance"][k]``,
-        masked by ``infos["_task"]`` and ``infos["_assistance"]`` if present). Each row: the voluntary part (start, change of mind, corrections,
-        giving way) on the observation a delay ago, the impedance on the current one.
+        masked by ``infos["_task"]`` and ``infos["_assistance"]`` if present). Each row: the
+        voluntary part (start, change of mind, corrections, giving way) on the observation a
+        delay ago, the impedance on the current one.
         Elementwise over the rows, so row k's action depends on row k alone.
         """
         self._check_bound()
@@ -900,7 +901,8 @@ class Person(BoundOperator):
             for k in np.flatnonzero(~self._started).tolist():
                 ring[self._ring_base[k] : self._ring_base[k] + self.delay_steps + 1] = now[k]
                 self._slot[k] = self._ring_base[k]
-                self._start(k, now[k], _row_text(infos, "task", k), _row_text(infos, "assistance", k))
+                task, mode = _row_text(infos, "task", k), _row_text(infos, "assistance", k)
+                self._start(k, now[k], task, mode)
             self._all_started = True
         ring[self._slot] = now
         self._slot = self._ring_next[self._slot]

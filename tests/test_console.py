@@ -8,19 +8,16 @@ from __future__ import annotations
 
 import subprocess
 import sys
-import tomllib
-from pathlib import Path
+from importlib.metadata import entry_points
 
 import pytest
 
 from pvf_gym.console import main
 
-ROOT = Path(__file__).resolve().parent.parent
 
-
-def test_the_console_script_is_the_light_entry_point() -> None:
-    scripts = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"]["scripts"]
-    assert scripts["pvf"] == "pvf_gym.console:main"
+def test_the_installed_console_script_is_the_light_entry_point() -> None:
+    (pvf,) = entry_points(group="console_scripts", name="pvf")
+    assert pvf.value == "pvf_gym.console:main"
 
 
 def test_importing_the_entry_point_loads_neither_the_cli_nor_matplotlib() -> None:
