@@ -170,7 +170,7 @@ class HumanBody(gym.Wrapper[Any, Any, Any, Any]):
 
     The observation is the env's, one reaction delay late; the action space is
     ``Box(-1, 1, (3,))``: the planned point's offset from the seen wrist in ``reach`` units.
-    ``info["arm_force"]`` is the arm's force (N) and ``info["assistance"]`` the mode.
+    ``info["arm_force"]`` is the arm's force (N); the env's ``info["assistance"]`` is the mode.
     """
 
     def __init__(
@@ -214,7 +214,7 @@ class HumanBody(gym.Wrapper[Any, Any, Any, Any]):
         obs, _, terminated, truncated, info = self.env.step(self.body.env_action(force))
         applied = np.asarray(info.get("operator_force", force), dtype=np.float64)
         terms = self.reward_of.step(obs, info, applied)
-        info.update(assistance=self.mode, arm_force=force, human_cost=terms)
+        info.update(arm_force=force, human_cost=terms)
         return self.body.observe(obs), float(sum(terms.values())), terminated, truncated, info
 
 

@@ -245,14 +245,14 @@ class ModeDraw:
     def reset(
         self, env: gym.Env[Any, Any], seed: int | None, options: Mapping[str, Any] | None
     ) -> tuple[Any, dict[str, Any], str]:
-        """Reset ``env`` in the drawn mode: (obs, info, mode), ``info["assistance"]`` the mode.
+        """Reset ``env`` in the drawn mode: (obs, info, mode).
 
-        The env's own reset option sets the mode; one the caller passes wins over the draw.
+        The env's own reset option sets the mode, and the env's ``info["assistance"]``
+        reports it; an option the caller passes wins over the draw.
         """
         opts = {"assistance": self.draw(seed), **(options or {})}
         mode = str(opts["assistance"])
         obs, info = env.reset(seed=seed, options=opts)
-        info["assistance"] = mode
         return obs, info, mode
 
 
@@ -263,7 +263,7 @@ class HumanLimits(gym.Wrapper[Any, Any, Any, Any]):
     uniformly or with ``mode_weights`` (the unguided mode is the hardest and may need more
     episodes), seeded by the first ``reset(seed=...)``, so runs are reproducible, and
     handed to the env as its ``assistance`` reset option (an ``assistance`` in the
-    caller's options wins over the draw). ``info["assistance"]`` reports the episode's mode.
+    caller's options wins over the draw); the env's ``info["assistance"]`` reports it.
     The task is drawn by the env (``task=None``) unless the reset options name one.
     """
 
@@ -292,5 +292,4 @@ class HumanLimits(gym.Wrapper[Any, Any, Any, Any]):
     def step(self, action: Any) -> tuple[NDArray[np.float32], Any, bool, bool, dict[str, Any]]:
         """Apply the limited force; return the delayed observation."""
         obs, reward, terminated, truncated, info = self.env.step(self.state.limit(action))
-        info["assistance"] = self.mode
         return self.state.observe(obs), reward, terminated, truncated, info
