@@ -9,6 +9,7 @@ import pytest
 
 from pvf_gym.guides import GuideLibrary, cluster_purity, demos_sha256, learn_library
 from pvf_gym.guides.demos import synthetic_demos
+from pvf_gym.guides.fitting import K_RULE, choose_k
 from pvf_gym.guides.learn import (
     K_CANDIDATES,
     ClusterNamesError,
@@ -76,11 +77,11 @@ def test_diagnostics_and_metadata(
     for g, gmm in zip(diag["guides"], lib.gmms, strict=True):
         assert g["n_components"] == gmm.n_components and g["n_components"] in K_CANDIDATES
         rmse = g["loo_rmse_mm"]
-        assert set(rmse) == {str(k) for k in K_CANDIDATES}
-        best = min(rmse.values())
-        assert g["loo_rmse_mm_chosen"] <= best * 1.03 + 1e-12
-        assert all(rmse[str(k)] > best * 1.03 for k in K_CANDIDATES if k < g["n_components"])
-        assert 0.1 < best < 20.0  # mm: noise and per-demo offsets are a few mm
+        assert set(rmse) == {str(k) for k in K_CANDIDATES} == set(g["loo_log_likelihood"])
+        scores = {int(k): np.array(v) for k, v in g["loo_log_likelihood"].items()}
+        assert g["n_components"] == choose_k(scores) and g["k_rule"] == K_RULE
+        assert g["loo_rmse_mm_chosen"] == rmse[str(g["n_components"])]
+        assert 0.1 < min(rmse.values()) < 20.0  # mm: noise and per-demo offsets are a few mm
 
 
 def test_learned_guides_follow_the_shapes(

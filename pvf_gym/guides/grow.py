@@ -47,10 +47,10 @@ demos (10 shuffled orders): demos of one shelf lie 7-20 mm RMS from each other a
 shelf's guide they score below 1e-16 (2 cm gave 0.37 and 1e-24: too close to 0.3). r only
 enters the decision; guides store their fitted tubes.
 
-**K of a refitted guide.** The batch rule: the smallest K in
-:data:`~pvf_gym.guides.fitting.K_CANDIDATES` whose leave-one-demo-out RMSE (at most
-``max_loo_folds`` held-out demos, spread evenly) is within ``k_tolerance`` of the best,
-capped at one component per 20 samples; a single demo gets ``DEFAULT_K``. It is re-chosen
+**K of a refitted guide.** The batch rule (:func:`~pvf_gym.guides.fitting.choose_k`): the
+smallest K in :data:`~pvf_gym.guides.fitting.K_CANDIDATES` whose leave-one-demo-out
+log-likelihood (at most ``max_loo_folds`` held-out demos, spread evenly) is within one
+paired standard error of the best, capped at one component per 20 samples; a single demo gets ``DEFAULT_K``. It is re-chosen
 whenever a guide's demo count reaches a power of two (2, 4, 8, 16, ...) and kept in
 between: the rule costs up to 24 EM fits, the optimum moves little with one more demo,
 and this keeps a library of n demos at O(log n) selections per guide. ``n_components``
@@ -90,8 +90,12 @@ from pvf_gym.guides.demos import demos_sha256, validate_demos
 from pvf_gym.guides.fitting import (
     DEFAULT_K,
     K_CANDIDATES,
+    K_RULE,
+    choose_k,
     dtw_phase,
     fit_gmm,
+    held_out_scores,
+    mean_log_likelihood,
     phase_subsample,
     reference_phase,
 )
@@ -109,7 +113,6 @@ REFERENCE_SAMPLES = 200
 DEFAULT_REPLAY_DEMOS = 5
 """Pseudo-demos replayed for a guide with no stored demos and no recorded demo count."""
 _MIN_PER_COMPONENT = 20
-_LOG_2PI = math.log(2.0 * math.pi)
 
 
 @dataclass(frozen=True)
@@ -185,7 +188,6 @@ class _Settings:
     fit_samples_per_demo: int
     reg_covar: float
     k_candidates: tuple[int, ...]
-    k_tolerance: float
     max_loo_folds: int
     phase_var_floor: float
 
@@ -200,31 +202,6 @@ class _Guide:
     index: int
 
 
-def mean_log_likelihood(
-    gmm: GMM,
-    phases: FloatArray,
-    positions: FloatArray,
-    repeatability: float = REPEATABILITY,
-    phase_var_floor: float = PHASE_VAR_FLOOR,
-) -> float:
-    """Mean over samples of ``log N(x_j; mu(s_j), Sigma(s_j) + r^2 I)`` under a GMR tube.
-
-    Args:
-        gmm: the mixture (as stored in a library, phase-variance floor applied).
-        phases: (M,) phase of each sample in the mixture's frame.
-        positions: (M, 3) sample positions (m).
-        repeatability: r (m), see the module docstring.
-        phase_var_floor: the GMR floor the mixture is conditioned with.
-    """
-    mu, _, cov = gmr_reference(gmm, phases, phase_var_floor)
-    cov = cov + (repeatability**2) * np.eye(3)[None, :, :]
-    chol = np.linalg.cholesky(cov)
-    diff = (np.asarray(positions, dtype=np.float64) - mu)[:, :, None]
-    z = np.linalg.solve(chol, diff)[:, :, 0]
-    logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
-    return float(np.mean(-0.5 * (np.sum(z * z, axis=1) + logdet + 3.0 * _LOG_2PI)))
-
-
 def grow_library(
     demos: Sequence[FloatArray],
     library: GuideLibrary | None = None,
@@ -237,8 +214,7 @@ def grow_library(
     fit_samples_per_demo: int = 100,
     reg_covar: float = 1e-6,
     k_candidates: Sequence[int] = K_CANDIDATES,
-    k_tolerance: float = 0.03,
-    max_loo_folds: int = 4,
+    max_loo_folds: int = 8,
     phase_var_floor: float | None = None,
 ) -> tuple[GuideLibrary, list[DemoReport]]:
     """Add demos one at a time: each updates its most likely guide or creates one.
@@ -258,7 +234,6 @@ def grow_library(
         fit_samples_per_demo: samples kept per demo, evenly spaced in phase (>= 2).
         reg_covar: EM's diagonal regulariser (m^2 on positions), as in ``learn_library``.
         k_candidates: K values of the leave-one-demo-out rule.
-        k_tolerance: relative RMSE tolerance of the "smallest K near the best" rule.
         max_loo_folds: at most this many held-out demos per K.
         phase_var_floor: GMR floor of an empty library's guides (default
             :data:`~pvf_gym.guides.gmr.PHASE_VAR_FLOOR`); a library keeps its own.
@@ -281,7 +256,6 @@ def grow_library(
         fit_samples_per_demo,
         reg_covar,
         k_candidates,
-        k_tolerance,
         max_loo_folds,
         phase_var_floor,
     )
@@ -323,8 +297,7 @@ def relative_likelihoods(
         fit_samples_per_demo,
         reg_covar,
         K_CANDIDATES,
-        0.03,
-        4,
+        8,
         None,
     )
     guides = [
@@ -344,7 +317,6 @@ def _check_settings(
     fit_samples_per_demo: int,
     reg_covar: float,
     k_candidates: Sequence[int],
-    k_tolerance: float,
     max_loo_folds: int,
     phase_var_floor: float | None,
 ) -> _Settings:
@@ -370,8 +342,6 @@ def _check_settings(
     cands = tuple(sorted({int(k) for k in k_candidates}))
     if not cands or cands[0] < 1:
         raise ValueError(f"k_candidates must be positive ints, got {list(k_candidates)}")
-    if not (math.isfinite(k_tolerance) and k_tolerance >= 0.0):
-        raise ValueError(f"k_tolerance must be finite and >= 0, got {k_tolerance!r}")
     if not (isinstance(max_loo_folds, (int, np.integer)) and max_loo_folds >= 1):
         raise ValueError(f"max_loo_folds must be an int >= 1, got {max_loo_folds!r}")
     if library is not None:
@@ -393,7 +363,6 @@ def _check_settings(
         fit_samples_per_demo=int(fit_samples_per_demo),
         reg_covar=float(reg_covar),
         k_candidates=cands,
-        k_tolerance=float(k_tolerance),
         max_loo_folds=int(max_loo_folds),
         phase_var_floor=floor,
     )
@@ -547,14 +516,14 @@ def _choose_k(guide: _Guide, settings: _Settings) -> tuple[int, str]:
     spread = np.linspace(0, n - 1, min(settings.max_loo_folds, n)).round().astype(int)
     folds = sorted(set(spread.tolist()))
     loo = {
-        k: loo_rmse(
-            guide.training, k, folds, settings.reg_covar, settings.seed, settings.phase_var_floor
-        )
+        k: held_out_scores(
+            [d.phases for d in guide.training],
+            [d.positions for d in guide.training],
+            k, folds, settings.reg_covar, settings.seed, settings.phase_var_floor,
+        )[0]
         for k in tried
-    }
-    best = min(loo.values())
-    chosen = min(k for k, v in loo.items() if v <= best * (1.0 + settings.k_tolerance))
-    return chosen, f"leave-one-demo-out RMSE, smallest K within {settings.k_tolerance:.0%} of best"
+    }  # fmt: skip
+    return choose_k(loo), K_RULE
 
 
 def loo_rmse(
@@ -566,15 +535,12 @@ def loo_rmse(
     phase_var_floor: float = PHASE_VAR_FLOOR,
 ) -> float:
     """Mean over held-out demos ``folds`` of the position RMSE (m) of the GMR mean fitted on
-    the others at K = ``k``: the batch pipeline's measure, on a guide's stored demos."""
-    errs = []
-    for j in folds:
-        rest = [d for i, d in enumerate(training) if i != j]
-        gmm, _ = fit_gmm([d.phases for d in rest], [d.positions for d in rest], k, reg_covar, seed)
-        floored = floor_phase_variance(gmm, phase_var_floor)
-        mu, _, _ = gmr_reference(floored, training[j].phases, phase_var_floor)
-        errs.append(math.sqrt(float(np.mean(np.sum((mu - training[j].positions) ** 2, axis=1)))))
-    return float(np.mean(errs))
+    the others at K = ``k``: the batch pipeline's reported error, on a guide's stored demos."""
+    _, rmse = held_out_scores(
+        [d.phases for d in training], [d.positions for d in training], k, folds,
+        reg_covar, seed, phase_var_floor,
+    )  # fmt: skip
+    return float(np.mean(rmse))
 
 
 def _build_library(
@@ -595,7 +561,6 @@ def _build_library(
         "fit_samples_per_demo": settings.fit_samples_per_demo,
         "reg_covar": settings.reg_covar,
         "k_candidates": list(settings.k_candidates),
-        "k_tolerance": settings.k_tolerance,
         "max_loo_folds": settings.max_loo_folds,
         "reference_samples": REFERENCE_SAMPLES,
         "rule": "Raiola et al. 2018: create a guide if max relative likelihood < threshold",

@@ -46,16 +46,21 @@ Pipeline, all deterministic for a given ``seed``:
    ``lib.gmms`` is exactly what GMR conditions. BLAS threads are pinned to 1 with
    threadpoolctl during learning (EM on small matrices ran 12x slower threaded here).
 6. **K** (components per guide): if ``n_components`` is None, by leave-one-demo-out
-   reproduction error: for each candidate K in ``k_candidates`` (3, 4, 5, 6, 8, 10; a
-   coarser grid above 6, where the error curve is flat) fit on all cluster demos but
-   one, run the GMR mean at the held-out demo's phases, and take the position RMSE; at
-   most ``max_loo_folds`` (4) held-out demos, spread evenly over the cluster, bound the
-   cost (each EM fit costs ~50 ms in sklearn, mostly per-iteration overhead). The
-   chosen K is the smallest whose mean RMSE is within ``k_tolerance`` (3 %) of the
-   best. BIC is not used: consecutive samples are strongly correlated, so BIC's
-   independence assumption over-rewards extra components. A singleton cluster cannot
-   be cross-validated and gets ``DEFAULT_K`` = 5. Candidates are capped at one
-   component per 20 fitting samples (a full 4x4 covariance has 10 free parameters).
+   likelihood: for each candidate K in ``k_candidates`` (3, 4, 5, 6, 8, 10; a coarser
+   grid above 6, where the scores are flat) fit on all cluster demos but one and score
+   the held-out demo's samples under the GMR tube, mean and covariance
+   (:func:`pvf_gym.guides.fitting.held_out_scores`); at most ``max_loo_folds`` (8)
+   held-out demos, spread evenly over the cluster, bound the cost (each EM fit costs ~50
+   ms in sklearn, mostly per-iteration overhead). The chosen K is the smallest within one
+   paired standard error of the best (:func:`pvf_gym.guides.fitting.choose_k`). Why the
+   likelihood and not the error of the mean alone: the paper weights the guides by the
+   tube (eq. 22), so a K that gets the mean right but blurs the tube where the demos
+   agree (a wide tube at the start, where every demo begins at the same place) gives its
+   guide weight it has not earned. BIC is not used: consecutive samples are strongly
+   correlated, so BIC's independence assumption over-rewards extra components. A
+   singleton cluster cannot be cross-validated and gets ``DEFAULT_K`` = 5. Candidates are
+   capped at one component per 20 fitting samples (a full 4x4 covariance has 10 free
+   parameters).
 
 Diagnostics (labels, silhouettes, chosen K, LOO RMSE per guide in mm, EM convergence)
 are in ``lib.metadata["diagnostics"]``.
@@ -96,12 +101,15 @@ from pvf_gym.guides.demos import demos_sha256, validate_demos
 from pvf_gym.guides.fitting import (
     DEFAULT_K,
     K_CANDIDATES,
+    K_RULE,
+    choose_k,
     dtw_phase,
     fit_gmm,
+    held_out_scores,
     phase_subsample,
     reference_phase,
 )
-from pvf_gym.guides.gmr import GMM, PHASE_VAR_FLOOR, floor_phase_variance, gmr_reference
+from pvf_gym.guides.gmr import GMM, PHASE_VAR_FLOOR, floor_phase_variance
 from pvf_gym.guides.library import GuideLibrary
 
 FloatArray = NDArray[np.float64]
@@ -221,27 +229,6 @@ def task_labels(tasks: Sequence[str]) -> tuple[IntArray, list[str]]:
     return np.array([order[t] for t in tasks], dtype=np.int64), list(order)
 
 
-def _loo_rmse(
-    phases: list[FloatArray],
-    positions: list[FloatArray],
-    k: int,
-    folds: list[int],
-    reg_covar: float,
-    seed: int,
-    floor: float,
-) -> float:
-    """Mean over held-out demos of the RMSE (m) of the GMR mean fitted on the others."""
-    errs = []
-    for j in folds:
-        keep = [i for i in range(len(phases)) if i != j]
-        gmm, _ = fit_gmm(
-            [phases[i] for i in keep], [positions[i] for i in keep], k, reg_covar, seed
-        )
-        mu, _, _ = gmr_reference(floor_phase_variance(gmm, floor), phases[j], floor)
-        errs.append(math.sqrt(float(np.mean(np.sum((mu - positions[j]) ** 2, axis=1)))))
-    return float(np.mean(errs))
-
-
 def learn_library(
     demos: list[FloatArray],
     n_clusters: int | None = None,
@@ -250,8 +237,7 @@ def learn_library(
     *,
     reg_covar: float = 1e-6,
     k_candidates: Sequence[int] = K_CANDIDATES,
-    k_tolerance: float = 0.03,
-    max_loo_folds: int = 4,
+    max_loo_folds: int = 8,
     fit_samples_per_demo: int = 100,
     dtw_samples: int = 100,
     phase_var_floor: float = PHASE_VAR_FLOOR,
@@ -264,11 +250,11 @@ def learn_library(
     Args:
         demos: list of (T_j, 3) wrist positions (m) at a constant rate; lengths may differ.
         n_clusters: number of guides; None chooses it by the silhouette rule.
-        n_components: components per guide; None chooses K by leave-one-demo-out RMSE.
+        n_components: components per guide; None chooses K by leave-one-demo-out
+            likelihood (module docstring, point 6).
         seed: seeds EM (``random_state``); the whole pipeline is deterministic for it.
         reg_covar: sklearn's diagonal regulariser, m^2 on positions (see docstring).
         k_candidates: K values tried by the LOO rule.
-        k_tolerance: relative RMSE tolerance of the "smallest K near the best" rule.
         max_loo_folds: at most this many held-out demos per cluster and K.
         fit_samples_per_demo: each demo is subsampled to at most this many points for EM.
         dtw_samples: points per demo for the clustering DTW distances.
@@ -333,6 +319,7 @@ def learn_library(
             k_cap = max(1, n_pts // _MIN_PER_COMPONENT)
             diag: dict[str, Any] = {"demos": members, "reference_demo": ref}
             loo: dict[str, float] = {}
+            loo_ll: dict[int, FloatArray] = {}
             if len(members) >= 2:
                 n_m = len(members)
                 spread = np.linspace(0, n_m - 1, min(max_loo_folds, n_m)).round().astype(int)
@@ -343,15 +330,15 @@ def learn_library(
                     else [k for k in cands if k <= k_cap] or [min(cands[0], k_cap)]
                 )
                 for k in tried:
-                    loo[str(k)] = 1e3 * _loo_rmse(
+                    ll, rmse = held_out_scores(
                         phases, positions, int(k), folds, reg_covar, seed, phase_var_floor
                     )
+                    loo_ll[int(k)] = ll
+                    loo[str(k)] = 1e3 * float(np.mean(rmse))
             if n_components is not None:
                 k_sel, rule = int(n_components), "given"
-            elif loo:
-                best = min(loo.values())
-                k_sel = min(int(k) for k, v in loo.items() if v <= best * (1 + k_tolerance))
-                rule = f"leave-one-demo-out RMSE, smallest K within {k_tolerance:.0%} of best"
+            elif loo_ll:
+                k_sel, rule = choose_k(loo_ll), K_RULE
             else:
                 k_sel, rule = min(DEFAULT_K, k_cap), "default (singleton cluster)"
             gmm, converged = fit_gmm(phases, positions, k_sel, reg_covar, seed)
@@ -361,6 +348,7 @@ def learn_library(
                 k_rule=rule,
                 loo_rmse_mm=loo,
                 loo_rmse_mm_chosen=loo.get(str(k_sel)),
+                loo_log_likelihood={str(k): [float(v) for v in ll] for k, ll in loo_ll.items()},
                 em_converged=converged,
             )
             guide_diag.append(diag)
@@ -378,7 +366,6 @@ def learn_library(
             "seed": seed,
             "reg_covar": reg_covar,
             "k_candidates": cands,
-            "k_tolerance": k_tolerance,
             "max_loo_folds": max_loo_folds,
             "fit_samples_per_demo": fit_samples_per_demo,
             "dtw_samples": dtw_samples,
