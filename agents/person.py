@@ -49,6 +49,12 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
   plan, and in between the arm holds its plan against the guide with the effective
   stiffness (1 − r) K_h. Nobody gives way to a pull that leads away from their goal
   (:func:`agreement_with`; trust calibrated to what the automation does, Lee & See 2004).
+* **Carried elsewhere.** A guided person who sees their hand carried far across their own
+  moving plan (:data:`CARRIED_DISTANCE`), or who rests far from the goal after a reach,
+  stops, goes back to where they started and tries again (``Person._carried``,
+  ``Person._goes_back``): a guide that holds the wrist on another task's way cannot be
+  pushed off it once the ways have parted (k = 700 N/m against the person's force), but
+  every guide of the library meets at the start.
 * **A change of mind** (``change_of_mind``, the probability per episode): the person first
   intends another of the env's tasks, and at a random time switches to the episode's own,
   re-planning the route from the planned point there.
@@ -146,7 +152,13 @@ RESTING_SPEED = 0.05
 NEAR_GOAL = 0.10
 """Within this distance of the goal, with nothing in between, a reach is a straight line, m."""
 MAX_CORRECTIONS = 3
-"""Corrective reaches a person makes before giving up."""
+"""Corrective reaches to the goal a person makes before giving up (a way back to the start,
+``Person._goes_back``, is part of the attempt it ends and does not count)."""
+CARRIED_DISTANCE = 0.10
+"""How far across their own moving plan a guided person's hand must be before they judge
+that the guidance carries them elsewhere, m: four times the paper's guided tracking errors
+(2.0-2.7 cm, Fig. 4), the deviations a person accepts from a guide that takes them their
+way; the default people stay within it in "single" (``tests/test_person_retreat.py``)."""
 ROUTE_TRIES = 8
 """Draws of an episode's scattered via points before falling back to the unscattered ones."""
 MIN_DURATION = 0.3
@@ -706,6 +718,8 @@ class Person(BoundOperator):
         self._final = np.full(n, -1, dtype=np.int64)
         self._final_goal = np.zeros((n, 3))
         self._intent_goal = np.zeros((n, 3))
+        self._origin = np.zeros((n, 3))
+        self._retreating = np.zeros(n, dtype=np.bool_)
         self._guided = np.zeros(n, dtype=np.bool_)
         self._switch_ready = np.full(n, math.inf)
         self._corrections = np.zeros(n, dtype=np.int64)
@@ -740,6 +754,7 @@ class Person(BoundOperator):
         self._final[k] = -1
         self._switch_ready[k] = math.inf
         self._corrections[k] = 0
+        self._retreating[k] = False
         self._offset[k] = 0.0
         self._planned_point[k] = 0.0
         self._plan_list[k] = None
@@ -765,6 +780,7 @@ class Person(BoundOperator):
         self._final_goal[k] = self.goals[task]
         self._intent[k] = self.tasks.index(first)
         self._intent_goal[k] = self.goals[first]
+        self._origin[k] = obs[OBS_WRIST]
         plan = self._new_plan(k, obs[OBS_WRIST], self.goals[first], self.params.delay)
         if first != task:
             switch_time = plan.start_time + self._switch_fraction[k] * plan.duration
@@ -918,9 +934,11 @@ class Person(BoundOperator):
                 & (norm3(self._final_goal - seen_wrist) > CORRECTION_DISTANCE)
                 & (norm3(seen[:, OBS_VELOCITY]) < RESTING_SPEED)
             )
-        if np.count_nonzero(switching) or np.count_nonzero(correcting):
-            self._replan(switching, correcting, seen_wrist, t)
         plan = self._plans.at(steps)
+        carried = self._carried(plan, seen_wrist)
+        if np.count_nonzero(switching) or np.count_nonzero(correcting) or np.count_nonzero(carried):
+            self._replan(switching, correcting | carried, seen_wrist, t)
+            plan = self._plans.at(steps)
         felt = seen[:, OBS_FORCE] * self.max_force
         agreement = agreement_with(felt, heading(plan[:, 6:9], seen_wrist, self._intent_goal))
         target = give_target(felt, plan[:, 0:3], seen_wrist, p.reliance, agreement)
@@ -977,8 +995,10 @@ class Person(BoundOperator):
         """New plans toward the episode's goal: after a change of mind, or to correct.
 
         A change of mind re-plans from the planned point now (the plan plus its give); a
-        correction, from the hand as last seen (it rests away from the goal after the plan).
-        Both start now (``t``, each row's time) and drop the give.
+        correction, from the hand as last seen (it rests away from the goal after the plan,
+        or the guidance carries it elsewhere, :meth:`_carried`), to the goal or back to the
+        start (:meth:`_correction_target`). Both start now (``t``, each row's time) and
+        drop the give.
         """
         for k in np.flatnonzero(switching | correcting).tolist():
             now = float(t[k])
@@ -992,9 +1012,53 @@ class Person(BoundOperator):
                 self._switch_ready[k] = math.inf
             else:
                 start = seen_wrist[k]
-                self._corrections[k] += 1
-            self._new_plan(k, start, self._final_goal[k], now)
+            back = not switching[k] and self._goes_back(k, start)
+            self._corrections[k] += int(not (switching[k] or back))
+            self._retreating[k] = back
+            self._new_plan(k, start, self._origin[k] if back else self._final_goal[k], now)
             self._offset[k] = 0.0
+
+    def _carried(self, plan: FloatArray, seen_wrist: FloatArray) -> NDArray[np.bool_]:
+        """The rows whose guidance carries the hand away from the person's way, as seen now.
+
+        A guided person on their way to the episode's goal (no change of mind pending, not
+        already going back) sees their hand farther than
+        :data:`CARRIED_DISTANCE` across the line their plan moves along (the plan as of the
+        seen observation, a delay ago, plus its give). Lagging along the way is not being
+        carried elsewhere (a guide's damping slows everyone), so only the part across the
+        plan's motion counts, and only while the plan moves. Every voluntary act sees the
+        world a delay late, this one too; the reaction to an unexpected load or pull
+        needs no more (long-latency responses 50-100 ms, instructed reactions 70-320 ms:
+        Crago, Houk & Hasan 1976).
+        """
+        velocity = plan[:, 6:9]
+        speed = norm3(velocity)
+        candidates = self._guided & ~self._retreating & (speed > RESTING_SPEED)
+        if not np.count_nonzero(candidates):
+            return candidates
+        along = velocity / np.maximum(speed, 1e-9)[..., None]
+        off = seen_wrist - (plan[:, 0:3] + self._offset)
+        across = off - dot3(off, along)[..., None] * along
+        return (
+            candidates
+            & (norm3(across) > CARRIED_DISTANCE)
+            & (self._intent == self._final)
+        )
+
+    def _goes_back(self, k: int, hand: FloatArray) -> bool:
+        """Whether row ``k``'s next reach from ``hand`` goes back to the start, not to the goal.
+
+        A guided person whose hand is far from the goal (farther than :data:`NEAR_GOAL`)
+        after the guidance carried it elsewhere (:meth:`_carried`), or who rests there after
+        a reach, goes back to where they started, unless they are there already, and tries
+        again from there: the start is where the guidance left them free to choose their
+        way. (An assumption of this model, not a measured behaviour: the paper reports no
+        user taken to the other shelf, and the benchmark's multi column tests it.)
+        Unguided, or near the goal or the start, the reach goes to the goal.
+        """
+        far_from_goal = float(np.linalg.norm(self._final_goal[k] - hand)) > NEAR_GOAL
+        far_from_start = float(np.linalg.norm(self._origin[k] - hand)) > NEAR_GOAL
+        return bool(self._guided[k]) and far_from_goal and far_from_start
 
     def parameters(self) -> dict[str, float]:
         """The person's parameters by name (the ``users.csv`` columns)."""

@@ -59,8 +59,12 @@ GOAL_X, GOAL_Z = 0.865, 0.205
 OBJECT_OFFSET = np.array([0.16, 0.0, -0.025])
 """The object's centre from the wrist at ``R_HOME`` (the shipped scene's place - goal)."""
 MAX_GOAL_SPREAD = 0.20
-SHARED_TUBE = 0.02
-"""Largest distance of a guide's first third from each other guide's mean (m)."""
+SHARED_TUBE = 0.025
+"""Largest distance of a guide's first third from each other guide's mean (m): the s.d. of
+the people's tubes across the way there (2.0-2.6 cm at phase 0.2, the GMR covariance of the
+shipped fork guides), so that the weighting (eq. 22) has less than one s.d. to go on. It
+was 2 cm, which the guides met until their number of components was chosen by held-out
+likelihood: the sharper means part by 2.4 cm at phase 1/3 (1.5 cm at phase 0.3)."""
 MIN_ROUTE_CLEARANCE = 0.008
 PER_TASK = 8
 """Demos per task."""

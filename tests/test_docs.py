@@ -265,11 +265,10 @@ def test_own_operator_tutorial_runs_and_the_guides_carry_it(tmp_path: Path) -> N
     assert [(r[0], r[1]) for r in rows] == [
         (m, t) for m in ("none", "single", "multi") for t in ("upper", "lower")
     ]
-    guided = [r for r in rows if r[0] == "single" or (r[0] == "multi" and r[1] == "lower")]
+    guided = [r for r in rows if r[0] != "none"]
     assert all(r[2] == "True" and r[5] == "0" for r in guided), out
-    # the page's word: in multi the wider lower guide holds a spring pulling for the top
-    held = next(r for r in rows if r[0] == "multi" and r[1] == "upper")
-    assert held[2] == "False" and float(held[4]) > 10.0, out
+    # the page's word: pushing straight at the goal runs into the cupboard without guides
+    assert all(r[2] == "False" and int(r[5]) > 0 for r in rows if r[0] == "none"), out
     # The page's benchmark command, with a smaller design.
     _run(
         [

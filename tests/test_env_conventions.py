@@ -83,7 +83,10 @@ def test_unreachable_wrist_position_says_ik_failed_and_what_is_reachable() -> No
     # 0.5, 0, 0.5 is sqrt(0.25 + 0.3425²) = 0.61 m from the first joint (0, 0, 0.1575),
     # inside the 1.15 m bound (0.36 + 0.42 + 0.40 + 0.126 - 0.1575 + ... of the chain).
     assert "0.61 m from the arm's first joint" in text and "within the arm's reach" in text
-    assert "the goal of 'upper' [0.865, 0, 0.525]" in text and "0.63-0.93 m" in text
+    assert "the goal of 'upper' [0.865, 0, 0.525]" in text
+    anchor = np.array([0.0, 0.0, 0.1575])
+    dist = np.concatenate([np.linalg.norm(r - anchor, axis=1) for r in env.rails])
+    assert f"{dist.min():.2f}-{dist.max():.2f} m from the first joint" in text  # the guides' span
     with pytest.raises(ResetNeeded):  # a failed reset leaves no episode to step
         env.step(np.zeros(3, dtype=np.float32))
     with pytest.raises(ValueError, match=r"2\.03 m from the arm's first joint, beyond"):

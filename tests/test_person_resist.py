@@ -102,26 +102,37 @@ def test_parameters_are_drawn_by_name() -> None:
     assert param_stream(root, "reliance").uniform() != param_stream(root, "speed").uniform()
 
 
-def test_co_contraction_frees_people_the_other_shelf_s_guide_holds() -> None:
-    """On the shipped cupboard's upper shelf in "multi", the first four default users with
-    their drawn co-contraction reach the goal more often than the same people with none
-    (c = 1), whom the wider lower guide holds (74 against 70 of 80 episodes when written;
-    guided people reach faster, and the first two alone no longer tell them apart)."""
+def test_co_contraction_holds_a_person_s_way_against_a_guide_that_leads_elsewhere() -> None:
+    """The lower shelf's guide (single, p = 1) pulls people bound for the upper shelf: each of
+    the first four default users with their drawn co-contraction (1.8-2.5) holds the wrist
+    farther off it than the same person with none (c = 1), on the same seeds (6.8-8.3 cm
+    against 3.6-5.4 cm when written). Whether that frees them in "multi" is no longer a
+    test of it: a person carried elsewhere goes back to the start and tries again
+    (``tests/test_person_retreat.py``), with or without co-contraction."""
     from dataclasses import replace
 
     from agents.person import Person, make_people
-    from pvf_gym.benchmark import run_episode
 
-    env = gym.make(pvf_gym.ENV_ID, assistance="multi", task="upper")
-    SEEDS = np.random.default_rng(5).integers(2**31, size=20)  # noqa: N806
-    wins = {}
-    for label in ("drawn", "none"):
-        wins[label] = 0
-        for person in make_people(4):
+    env = gym.make(pvf_gym.ENV_ID, assistance="single")
+    for person in make_people(4):
+        assert person.params.cocontraction > 1.5
+        farthest = {}
+        for label in ("drawn", "none"):
             if label == "none":
                 person = Person(replace(person.params, cocontraction=1.0), habit=person.habit,
                                 name=person.name)  # fmt: skip
             person.bind(env)
-            wins[label] += sum(run_episode(env, person, seed=int(s)).success for s in SEEDS)
+            off = []
+            for seed in (1, 2):
+                obs, info = env.reset(seed=seed, options={"task": "lower"})
+                person.reset(seed)
+                terminated = truncated = False
+                worst = 0.0
+                while not (terminated or truncated):
+                    action = person(obs, {**info, "task": "upper"})
+                    obs, _, terminated, truncated, info = env.step(action)
+                    worst = max(worst, float(info["tracking_error"]))
+                off.append(worst)
+            farthest[label] = float(np.mean(off))
+        assert farthest["drawn"] > farthest["none"] + 0.01, (person.name, farthest)
     env.close()
-    assert wins["drawn"] > wins["none"], wins

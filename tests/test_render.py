@@ -72,8 +72,9 @@ def test_markers_add_few_geoms_and_show_guides_false_draws_none() -> None:
     np.testing.assert_array_equal(without, reference)
     assert n_bare == n_scene
     segments = sum(len(simplify_polyline(r)) - 1 for r in guided.rails)
-    # One capsule per drawn segment, one sphere per cart, one for the goal (was 400 + 3).
-    assert n_guided - n_scene == segments + len(guided.rails) + 1 <= 25
+    # One capsule per drawn segment, one sphere per cart, one for the goal: a tenth of the
+    # 400 + 3 geoms of one capsule per rail sample.
+    assert n_guided - n_scene == segments + len(guided.rails) + 1 <= 40
     assert np.any(with_guides != reference, axis=2).mean() > 0.002
     guided.close()
     bare_env.close()

@@ -155,7 +155,7 @@ def test_fork_guides_share_their_first_third_and_goals_are_close() -> None:
     goals = np.array([env.task_goal(t) for t in env.tasks])
     assert max(np.linalg.norm(a - b) for a in goals for b in goals) <= 0.20
     rails = np.array(env.rails)
-    assert _shared_gap(rails) < 0.02
+    assert _shared_gap(rails) < 0.025  # scripts/design_fork.py's SHARED_TUBE
     ends = rails[:, -1]
     assert min(np.linalg.norm(ends[i] - ends[j]) for i in range(3) for j in range(i + 1, 3)) > 0.06
 

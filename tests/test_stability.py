@@ -46,12 +46,16 @@ def uneven_guides(tmp_path_factory: pytest.TempPathFactory) -> str:
 
     Near their shared start the weights switch fast and H rises without the tank in a few of
     50 trials, which these checks need; on the shipped (people's) guides it rose in none.
+    Three components per guide, as the former K rule (the error of the mean) chose for
+    these demos: the held-out likelihood rule picks sharper tubes, in which H rose in none.
     """
     from pvf_gym.guides import load_demos
     from pvf_gym.guides.learn import learn_library
 
     demos = load_demos(Path(__file__).parent / "data" / "teacher_cupboard_demos.npz")
-    library, _ = learn_library(demos.trajectories, seed=0, tasks=list(demos.tasks or []))
+    library, _ = learn_library(
+        demos.trajectories, n_components=3, seed=0, tasks=list(demos.tasks or [])
+    )
     return str(library.save(tmp_path_factory.mktemp("teacher") / "teacher_guides.npz"))
 
 

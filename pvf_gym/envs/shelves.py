@@ -49,10 +49,11 @@ ENTRY_POINT_GROUP = "pvf_gym.scene_guides"
 """Entry-point group of guide makers; the first name in sorted order is used."""
 CACHE_ENV = "PVF_GYM_CACHE"
 """Environment variable naming the cache folder (default: the user's cache folder)."""
-CACHE_FORMAT = 2
-"""Version of a cached scene folder's layout and of how its demos are made; a folder of
-another version is regenerated. 2: the demonstrators feed the load's inertia forward
-(``agents.person``'s ``internal_model``)."""
+CACHE_FORMAT = 3
+"""Version of a cached scene folder's layout and of how its demos and guides are made; a
+folder of another version is regenerated. 2: the demonstrators feed the load's inertia
+forward (``agents.person``'s ``internal_model``). 3: a guide's number of components is
+chosen by held-out likelihood (:func:`pvf_gym.guides.fitting.choose_k`)."""
 DEFAULT_SCENE_SEED = 0
 DEFAULT_N_GOALS = 3
 """Defaults of ``scene_seed`` and ``n_goals``: a family's first scene, three goals."""
