@@ -50,8 +50,9 @@ The model, per person (:class:`PersonParams`; literature ranges in :data:`RANGES
   stiffness (1 − r) K_h. Nobody gives way to a pull that leads away from their goal
   (:func:`agreement_with`; trust calibrated to what the automation does, Lee & See 2004).
 * **Carried elsewhere.** A guided person who sees their hand carried far across their own
-  moving plan (:data:`CARRIED_DISTANCE`), or who rests far from the goal after a reach,
-  stops, goes back to where they started and tries again (``Person._carried``,
+  moving plan (:data:`CARRIED_DISTANCE`) toward another of the scene's goals, for one more
+  reaction delay, or who rests far from the goal and nearer another one after a reach,
+  goes back to where they started and tries again (``Person._carried``,
   ``Person._goes_back``): a guide that holds the wrist on another task's way cannot be
   pushed off it once the ways have parted (k = 700 N/m against the person's force), but
   every guide of the library meets at the start.
@@ -632,6 +633,7 @@ class Person(BoundOperator):
         self.dt = facts.dt
         self.tasks = facts.tasks
         self.goals = dict(facts.goals)
+        self._goal_table = np.array([self.goals[t] for t in self.tasks], dtype=np.float64)
         self.scene_map = SceneMap.from_scene(facts.scene)
         self.scene_name = str(getattr(facts.scene, "xml_path", "of the env"))
         self.load_inertia = facts.scene.wrist_inertia()
@@ -720,6 +722,7 @@ class Person(BoundOperator):
         self._intent_goal = np.zeros((n, 3))
         self._origin = np.zeros((n, 3))
         self._retreating = np.zeros(n, dtype=np.bool_)
+        self._carried_since = np.full(n, math.inf)
         self._guided = np.zeros(n, dtype=np.bool_)
         self._switch_ready = np.full(n, math.inf)
         self._corrections = np.zeros(n, dtype=np.int64)
@@ -755,6 +758,7 @@ class Person(BoundOperator):
         self._switch_ready[k] = math.inf
         self._corrections[k] = 0
         self._retreating[k] = False
+        self._carried_since[k] = math.inf
         self._offset[k] = 0.0
         self._planned_point[k] = 0.0
         self._plan_list[k] = None
@@ -935,7 +939,7 @@ class Person(BoundOperator):
                 & (norm3(seen[:, OBS_VELOCITY]) < RESTING_SPEED)
             )
         plan = self._plans.at(steps)
-        carried = self._carried(plan, seen_wrist)
+        carried = self._carried(plan, seen_wrist, seen[:, OBS_VELOCITY], t)
         if np.count_nonzero(switching) or np.count_nonzero(correcting) or np.count_nonzero(carried):
             self._replan(switching, correcting | carried, seen_wrist, t)
             plan = self._plans.at(steps)
@@ -1018,32 +1022,64 @@ class Person(BoundOperator):
             self._new_plan(k, start, self._origin[k] if back else self._final_goal[k], now)
             self._offset[k] = 0.0
 
-    def _carried(self, plan: FloatArray, seen_wrist: FloatArray) -> NDArray[np.bool_]:
+    def _carried(
+        self, plan: FloatArray, seen_wrist: FloatArray, seen_velocity: FloatArray, t: FloatArray
+    ) -> NDArray[np.bool_]:
         """The rows whose guidance carries the hand away from the person's way, as seen now.
 
         A guided person on their way to the episode's goal (no change of mind pending, not
-        already going back) sees their hand farther than
-        :data:`CARRIED_DISTANCE` across the line their plan moves along (the plan as of the
-        seen observation, a delay ago, plus its give). Lagging along the way is not being
-        carried elsewhere (a guide's damping slows everyone), so only the part across the
-        plan's motion counts, and only while the plan moves. Every voluntary act sees the
-        world a delay late, this one too; the reaction to an unexpected load or pull
-        needs no more (long-latency responses 50-100 ms, instructed reactions 70-320 ms:
-        Crago, Houk & Hasan 1976).
+        already going back) sees their hand farther than :data:`CARRIED_DISTANCE` across
+        the line their plan moves along (the plan as of the seen observation, a delay ago,
+        plus its give), heading for another of the scene's goals
+        (:meth:`_toward_another_goal`). Lagging along the way is not being carried
+        elsewhere (a guide's damping slows everyone), so only the part across the plan's
+        motion counts, and only while the plan moves; nor is a guide that takes its own way
+        to the person's goal, wider than their plan around a turn, so the hand must also be
+        heading into another goal's place. Every voluntary act sees the world a
+        delay late, this one too, and the person acts on what they saw once it has lasted
+        one more of their delays (``delay``, 100-200 ms; instructed reactions to a
+        perturbation take 70-320 ms, Crago, Houk & Hasan 1976): on scenes whose guides run
+        close, another guide often holds the weight for a moment and lets it go.
         """
         velocity = plan[:, 6:9]
         speed = norm3(velocity)
         candidates = self._guided & ~self._retreating & (speed > RESTING_SPEED)
         if not np.count_nonzero(candidates):
+            self._carried_since[:] = math.inf
             return candidates
         along = velocity / np.maximum(speed, 1e-9)[..., None]
-        off = seen_wrist - (plan[:, 0:3] + self._offset)
+        meant = plan[:, 0:3] + self._offset
+        off = seen_wrist - meant
         across = off - dot3(off, along)[..., None] * along
-        return (
+        elsewhere = (
             candidates
             & (norm3(across) > CARRIED_DISTANCE)
             & (self._intent == self._final)
+            & self._toward_another_goal(seen_wrist, seen_velocity, self._final)
         )
+        self._carried_since = np.where(elsewhere, np.minimum(self._carried_since, t), math.inf)
+        return elsewhere & (t - self._carried_since >= self.params.delay)
+
+    def _toward_another_goal(
+        self, hand: FloatArray, velocity: FloatArray, final: NDArray[np.int64]
+    ) -> NDArray[np.bool_]:
+        """Per row, whether the hand (m, 3), moving at ``velocity`` (m, 3), heads for another goal.
+
+        Another of the env's goals is nearer than the row's own (the task index ``final``,
+        (m,)) and the hand closes on it at least as fast as on its own (at rest, nearer is
+        enough). The person knows the
+        scene's places (the tasks' goals, as they know the furniture), not the guides: a
+        load carried toward another shelf's place is going elsewhere. False in a scene of
+        one goal.
+        """
+        gaps = self._goal_table[None, :, :] - hand[:, None, :]
+        distance = np.sqrt(np.sum(gaps * gaps, axis=2))
+        closing = np.sum(gaps * velocity[:, None, :], axis=2) / np.maximum(distance, 1e-9)
+        rows = np.arange(len(hand))
+        own, own_closing = distance[rows, final], closing[rows, final]
+        distance[rows, final] = np.inf
+        nearest = np.argmin(distance, axis=1)
+        return (distance[rows, nearest] < own) & (closing[rows, nearest] >= own_closing)
 
     def _goes_back(self, k: int, hand: FloatArray) -> bool:
         """Whether row ``k``'s next reach from ``hand`` goes back to the start, not to the goal.
@@ -1058,7 +1094,9 @@ class Person(BoundOperator):
         """
         far_from_goal = float(np.linalg.norm(self._final_goal[k] - hand)) > NEAR_GOAL
         far_from_start = float(np.linalg.norm(self._origin[k] - hand)) > NEAR_GOAL
-        return bool(self._guided[k]) and far_from_goal and far_from_start
+        still = np.zeros((1, 3))
+        elsewhere = bool(self._toward_another_goal(hand[None], still, self._final[k : k + 1])[0])
+        return bool(self._guided[k]) and far_from_goal and far_from_start and elsewhere
 
     def parameters(self) -> dict[str, float]:
         """The person's parameters by name (the ``users.csv`` columns)."""

@@ -38,28 +38,45 @@ def _started(env: Any, person: Person, info_task: str, env_task: str, seed: int)
     return obs, info
 
 
-def test_carried_counts_only_the_offset_across_the_moving_plan(env: Any) -> None:
+def test_carried_counts_only_the_offset_across_the_moving_plan_toward_another_goal(
+    env: Any,
+) -> None:
+    """By hand, on the cupboard (goals: upper [0.865, 0, 0.525], lower [0.865, 0, 0.205]),
+    a person bound for the upper shelf whose plan is at [0.7, -0.05, 0.45], moving along +y:
+    a hand 11 cm below it is nearer the lower goal (0.219 m against 0.253); seen for one
+    delay more, the person judges it carried elsewhere."""
     person = make_person(seed=1, env=env)
     _started(env, person, "upper", "upper", 3)
-    assert person._guided[0]
+    assert person._guided[0] and person.tasks[int(person._final[0])] == "upper"
     plan = np.zeros((1, 12))
-    plan[0, 0:3] = [0.6, -0.3, 0.4]
-    plan[0, 6:9] = [0.0, 0.3, 0.0]  # moving along +y at 0.3 m/s
+    plan[0, 0:3] = [0.7, -0.05, 0.45]
+    plan[0, 6:9] = [0.0, 0.3, 0.0]
+    still = np.zeros((1, 3))
     person._offset[:] = 0.0
-    beside = plan[:, 0:3] + [[0.0, 0.0, -(CARRIED_DISTANCE + 0.01)]]
-    behind = plan[:, 0:3] + [[0.0, -(CARRIED_DISTANCE + 0.05), 0.0]]
-    slant = plan[:, 0:3] + [[0.0, -0.2, -(CARRIED_DISTANCE - 0.01)]]
-    assert person._carried(plan, beside)[0]
-    assert not person._carried(plan, behind)[0]  # lagging along the way is no detour
-    assert not person._carried(plan, slant)[0]  # 9 cm across, 20 cm behind
-    person._offset[:] = [[0.0, 0.0, -0.02]]  # the plan has given 2 cm toward the wrist
-    assert not person._carried(plan, beside)[0]
-    person._offset[:] = 0.0
+    delay = person.params.delay
+
+    def carried(wrist: list[float], at: float, velocity: Any = still, p: Any = plan) -> bool:
+        return bool(person._carried(p, np.array([wrist]), velocity, np.array([at]))[0])
+
+    below = [0.7, -0.05, 0.45 - (CARRIED_DISTANCE + 0.01)]
+    assert not carried(below, 1.0)  # seen once: not yet
+    assert carried(below, 1.0 + delay + 1e-9)  # seen for one more delay
+    assert not carried([0.7, -0.05, 0.56], 2.0) and not carried(
+        [0.7, -0.05, 0.56], 3.0
+    )  # toward its own goal
+    assert not carried([0.7, -0.20, 0.45], 4.0) and not carried(
+        [0.7, -0.20, 0.45], 5.0
+    )  # behind, along
+    assert not carried([0.7, -0.25, 0.36], 6.0) and not carried(
+        [0.7, -0.25, 0.36], 7.0
+    )  # 9 cm across
+    away = np.array([[0.0, 0.0, 0.3]])  # closing on the upper goal, not the lower one
+    assert not carried(below, 8.0, away) and not carried(below, 9.0, away)
     resting = plan.copy()
     resting[0, 6:9] = [0.0, 0.01, 0.0]
-    assert not person._carried(resting, beside)[0]  # only while the plan moves
+    assert not carried(below, 10.0, p=resting) and not carried(below, 11.0, p=resting)
     person._guided[:] = False
-    assert not person._carried(plan, beside)[0]  # unguided, nothing carries anyone
+    assert not carried(below, 12.0) and not carried(below, 13.0)  # unguided, nothing carries
 
 
 def test_a_person_carried_to_the_wrong_shelf_goes_back_to_the_start(env: Any) -> None:
