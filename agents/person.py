@@ -1001,7 +1001,7 @@ class Person(BoundOperator):
         A change of mind re-plans from the planned point now (the plan plus its give); a
         correction, from the hand as last seen (it rests away from the goal after the plan,
         or the guidance carries it elsewhere, :meth:`_carried`), to the goal or back to the
-        start (:meth:`_correction_target`). Both start now (``t``, each row's time) and
+        start (:meth:`_goes_back`). Both start now (``t``, each row's time) and
         drop the give.
         """
         for k in np.flatnonzero(switching | correcting).tolist():
@@ -1051,12 +1051,9 @@ class Person(BoundOperator):
         meant = plan[:, 0:3] + self._offset
         off = seen_wrist - meant
         across = off - dot3(off, along)[..., None] * along
-        elsewhere = (
-            candidates
-            & (norm3(across) > CARRIED_DISTANCE)
-            & (self._intent == self._final)
-            & self._toward_another_goal(seen_wrist, seen_velocity, self._final)
-        )
+        elsewhere = candidates & (norm3(across) > CARRIED_DISTANCE) & (self._intent == self._final)
+        if np.count_nonzero(elsewhere):
+            elsewhere &= self._toward_another_goal(seen_wrist, seen_velocity, self._final)
         self._carried_since = np.where(elsewhere, np.minimum(self._carried_since, t), math.inf)
         return elsewhere & (t - self._carried_since >= self.params.delay)
 
@@ -1067,10 +1064,9 @@ class Person(BoundOperator):
 
         Another of the env's goals is nearer than the row's own (the task index ``final``,
         (m,)) and the hand closes on it at least as fast as on its own (at rest, nearer is
-        enough). The person knows the
-        scene's places (the tasks' goals, as they know the furniture), not the guides: a
-        load carried toward another shelf's place is going elsewhere. False in a scene of
-        one goal.
+        enough). The person knows the scene's places (the tasks' goals, as they know the
+        furniture), not the guides: a load carried toward another shelf's place is going
+        elsewhere. False in a scene of one goal.
         """
         gaps = self._goal_table[None, :, :] - hand[:, None, :]
         distance = np.sqrt(np.sum(gaps * gaps, axis=2))
