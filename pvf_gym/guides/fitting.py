@@ -26,6 +26,8 @@ DEFAULT_K = 5
 """Components of a guide learned from a single demo, which cannot be cross-validated."""
 K_CANDIDATES: tuple[int, ...] = (3, 4, 5, 6, 8, 10)
 """Component counts tried by the leave-one-demo-out rule."""
+MAX_LOO_FOLDS = 8
+"""Default number of held-out demos the leave-one-demo-out rule scores each K on."""
 K_RULE = (
     "leave-one-demo-out log-likelihood, smallest K within one paired standard error of the best"
 )
@@ -177,6 +179,12 @@ def mean_log_likelihood(
     z = np.linalg.solve(chol, diff)[:, :, 0]
     logdet = 2.0 * np.sum(np.log(np.diagonal(chol, axis1=1, axis2=2)), axis=1)
     return float(np.mean(-0.5 * (np.sum(z * z, axis=1) + logdet + 3.0 * _LOG_2PI)))
+
+
+def loo_folds(n_demos: int, max_folds: int = MAX_LOO_FOLDS) -> list[int]:
+    """The held-out demos of the K rule: at most ``max_folds`` of ``n_demos``, spread evenly."""
+    spread = np.linspace(0, n_demos - 1, min(max_folds, n_demos)).round().astype(int)
+    return sorted(set(spread.tolist()))
 
 
 def held_out_scores(

@@ -50,8 +50,8 @@ enters the decision; guides store their fitted tubes.
 **K of a refitted guide.** The batch rule (:func:`~pvf_gym.guides.fitting.choose_k`): the
 smallest K in :data:`~pvf_gym.guides.fitting.K_CANDIDATES` whose leave-one-demo-out
 log-likelihood (at most ``max_loo_folds`` held-out demos, spread evenly) is within one
-paired standard error of the best, capped at one component per 20 samples; a single demo gets ``DEFAULT_K``. It is re-chosen
-whenever a guide's demo count reaches a power of two (2, 4, 8, 16, ...) and kept in
+paired standard error of the best, capped at one component per 20 samples; a single demo
+gets ``DEFAULT_K``. It is re-chosen whenever a guide's demo count reaches a power of two (2, 4, 8, 16, ...) and kept in
 between: the rule costs up to 24 EM fits, the optimum moves little with one more demo,
 and this keeps a library of n demos at O(log n) selections per guide. ``n_components``
 fixes K instead.
@@ -91,10 +91,12 @@ from pvf_gym.guides.fitting import (
     DEFAULT_K,
     K_CANDIDATES,
     K_RULE,
+    MAX_LOO_FOLDS,
     choose_k,
     dtw_phase,
     fit_gmm,
     held_out_scores,
+    loo_folds,
     mean_log_likelihood,
     phase_subsample,
     reference_phase,
@@ -214,7 +216,7 @@ def grow_library(
     fit_samples_per_demo: int = 100,
     reg_covar: float = 1e-6,
     k_candidates: Sequence[int] = K_CANDIDATES,
-    max_loo_folds: int = 8,
+    max_loo_folds: int = MAX_LOO_FOLDS,
     phase_var_floor: float | None = None,
 ) -> tuple[GuideLibrary, list[DemoReport]]:
     """Add demos one at a time: each updates its most likely guide or creates one.
@@ -297,7 +299,7 @@ def relative_likelihoods(
         fit_samples_per_demo,
         reg_covar,
         K_CANDIDATES,
-        8,
+        MAX_LOO_FOLDS,
         None,
     )
     guides = [
@@ -513,8 +515,7 @@ def _choose_k(guide: _Guide, settings: _Settings) -> tuple[int, str]:
     tried = [k for k in settings.k_candidates if k <= k_cap] or [
         min(settings.k_candidates[0], k_cap)
     ]
-    spread = np.linspace(0, n - 1, min(settings.max_loo_folds, n)).round().astype(int)
-    folds = sorted(set(spread.tolist()))
+    folds = loo_folds(n, settings.max_loo_folds)
     loo = {
         k: held_out_scores(
             [d.phases for d in guide.training],

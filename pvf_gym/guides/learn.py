@@ -102,10 +102,12 @@ from pvf_gym.guides.fitting import (
     DEFAULT_K,
     K_CANDIDATES,
     K_RULE,
+    MAX_LOO_FOLDS,
     choose_k,
     dtw_phase,
     fit_gmm,
     held_out_scores,
+    loo_folds,
     phase_subsample,
     reference_phase,
 )
@@ -237,7 +239,7 @@ def learn_library(
     *,
     reg_covar: float = 1e-6,
     k_candidates: Sequence[int] = K_CANDIDATES,
-    max_loo_folds: int = 8,
+    max_loo_folds: int = MAX_LOO_FOLDS,
     fit_samples_per_demo: int = 100,
     dtw_samples: int = 100,
     phase_var_floor: float = PHASE_VAR_FLOOR,
@@ -322,8 +324,7 @@ def learn_library(
             loo_ll: dict[int, FloatArray] = {}
             if len(members) >= 2:
                 n_m = len(members)
-                spread = np.linspace(0, n_m - 1, min(max_loo_folds, n_m)).round().astype(int)
-                folds = sorted(set(spread.tolist()))
+                folds = loo_folds(n_m, max_loo_folds)
                 tried = (
                     [n_components]
                     if n_components is not None
