@@ -29,6 +29,7 @@ import numpy as np  # noqa: E402
 from numpy.typing import NDArray  # noqa: E402
 
 from pvf_gym.guides import GuideLibrary, cluster_purity, gmr_reference, learn_library  # noqa: E402
+from pvf_gym.guides.fitting import loo_folds  # noqa: E402
 from pvf_gym.guides.grow import REFERENCE_SAMPLES, grow_library, loo_rmse  # noqa: E402
 from pvf_gym.guides.learn import dtw_phase  # noqa: E402
 from pvf_gym.paths import asset_path  # noqa: E402
@@ -115,7 +116,7 @@ def main() -> None:
             if n < 2:
                 loo.append(math.nan)
                 continue
-            folds = sorted(set(np.linspace(0, n - 1, min(4, n)).round().astype(int).tolist()))
+            folds = loo_folds(n)  # the same held-out demos as the batch library's
             loo.append(1e3 * loo_rmse(training, gmm.n_components, folds))
         label = f"grown, shuffle {shuffle}"
         print(row(label, grown, loo, fed, guide_of, fed_tasks, seconds))
